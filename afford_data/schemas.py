@@ -1,0 +1,74 @@
+"""Declared feature-table columns per protocol, shared by converters (which write) and learners (which read).
+
+A table has identity columns (every protocol), the protocol's experimental factors and ground-truth
+labels, and feature views: named groups of float64 columns, each column ``<view>_<feature>``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import pyarrow as pa
+
+IDENTITY_COLUMNS: dict[str, pa.DataType] = {
+    "sample_id": pa.string(),
+    "protocol": pa.string(),
+    "session": pa.string(),
+    "trial_index": pa.int32(),
+}
+
+
+@dataclass(frozen=True)
+class TableSchema:
+    """The columns a protocol's feature table must have, with units for the data card."""
+
+    protocol: str
+    factors: dict[str, pa.DataType]
+    labels: dict[str, pa.DataType]
+    views: dict[str, tuple[str, ...]]
+    units: dict[str, str] = field(default_factory=dict)
+    descriptions: dict[str, str] = field(default_factory=dict)
+
+    def view_columns(self, view: str) -> list[str]:
+        """Column names of one feature view, in declared order."""
+        return [f"{view}_{name}" for name in self.views[view]]
+
+    def arrow_schema(self) -> pa.Schema:
+        """The pyarrow schema of a table of this protocol (no metadata)."""
+        fields = [pa.field(name, kind, nullable=False) for name, kind in IDENTITY_COLUMNS.items()]
+        fields += [pa.field(name, kind) for name, kind in {**self.factors, **self.labels}.items()]
+        fields += [pa.field(col, pa.float64()) for view in self.views for col in self.view_columns(view)]
+        return pa.schema(fields)
+
+
+RIDGE2009 = TableSchema(
+    protocol="ridge2009",
+    factors={"object": pa.string(), "push_index": pa.int32(), "seed": pa.uint64()},
+    labels={"affordance": pa.string()},  # "roll" or "slide" (section 6.1)
+    views={
+        # Section 4.1: two curvature eigenvalues from the range data, ten intensity shape features.
+        "object": (
+            "curvature_1", "curvature_2", "area", "convex_area", "eccentricity", "equivalent_diameter",
+            "euler_number", "extent", "filled_area", "major_axis_length", "minor_axis_length", "solidity",
+        ),
+        # Section 4.2: nine motion features in table coordinates, three appearance-change features.
+        "effect": (
+            "distance_x", "distance_y", "distance", "mean_velocity_x", "mean_velocity_y",
+            "velocity_var_x", "velocity_var_y", "final_x", "final_y",
+            "color_hist_diff", "edge_hist_diff", "color_edge_product",
+        ),
+    },
+    units={
+        "object_curvature_1": "1/m", "object_curvature_2": "1/m", "object_area": "px",
+        "object_convex_area": "px", "object_eccentricity": "1", "object_equivalent_diameter": "px",
+        "object_euler_number": "1", "object_extent": "1", "object_filled_area": "px",
+        "object_major_axis_length": "px", "object_minor_axis_length": "px", "object_solidity": "1",
+        "effect_distance_x": "m", "effect_distance_y": "m", "effect_distance": "m",
+        "effect_mean_velocity_x": "m/s", "effect_mean_velocity_y": "m/s",
+        "effect_velocity_var_x": "m²/s²", "effect_velocity_var_y": "m²/s²",
+        "effect_final_x": "m", "effect_final_y": "m",
+        "effect_color_hist_diff": "1", "effect_edge_hist_diff": "1", "effect_color_edge_product": "1",
+    },
+)
+
+SCHEMAS: dict[str, TableSchema] = {schema.protocol: schema for schema in (RIDGE2009,)}

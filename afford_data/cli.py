@@ -1,0 +1,264 @@
+"""The ``afford`` command line: one verb per step of the data flow, plus info, doctor and recover.
+
+Every failure is one line on stderr and a non-zero exit: 2 for bad usage or input, 1 when ``doctor``
+finds a failed check. Protocol-specific work is delegated to the protocol's module in ``recorder``,
+``converters`` or ``learners`` (found through ``afford_data.registry``); the pipeline layer
+(``afford_data.pipeline``) is the one place that chains them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from afford_data import __version__, registry
+from afford_data.errors import AffordError, ProtocolUnavailable
+
+PROG = "afford"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``afford`` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser(argv)
+        args = parser.parse_args(argv)
+        return int(args.handler(args) or 0)
+    except AffordError as error:
+        _fail(str(error))
+        return error.exit_code
+    except KeyboardInterrupt:
+        _fail("interrupted; finished work was kept")
+        return 130
+    except (OSError, MemoryError) as error:
+        _fail(_describe_os_error(error))
+        return 2
+    except Exception as error:  # the last line of defence: still one line, with a way to see more
+        if os.environ.get("AFFORD_DEBUG"):
+            raise
+        _fail(f"internal error: {type(error).__name__}: {error} (set AFFORD_DEBUG=1 for a traceback)")
+        return 1
+
+
+def _fail(message: str) -> None:
+    print(f"{PROG}: error: {message}", file=sys.stderr)
+
+
+def _describe_os_error(error: BaseException) -> str:
+    if isinstance(error, OSError) and error.filename:
+        return f"{error.filename}: {error.strerror or error}"
+    return f"{type(error).__name__}: {error}"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with usage errors as one line and exit 2 (argparse prints usage plus the line)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        _fail(f"{self.prog}: {message}")
+        raise SystemExit(2)
+
+
+def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
+    """The full parser; protocol options of ``record`` are added for the protocol named in ``argv``."""
+    parser = _Parser(prog=PROG, description="Record, convert and learn from robot affordance experiments.")
+    parser.add_argument("--version", action="version", version=f"afford-data {__version__}")
+    verbs = parser.add_subparsers(title="verbs", metavar="VERB", required=True, parser_class=_Parser)
+
+    record = verbs.add_parser("record", help="record a simulated session to MCAP",
+                              description=_available_text("recorder"))
+    record.add_argument("protocol", metavar="PROTOCOL")
+    record.add_argument("--out", type=Path, required=True, help="session directory")
+    record.add_argument("--seed", type=int, default=0, help="session seed (default 0)")
+    _add_execution_options(record)
+    record.add_argument("--quick", action="store_true", help="a small low-resolution session")
+    record.set_defaults(handler=_record, protocol_options=[])
+    protocol_id = _protocol_after(argv, "record")
+    if protocol_id is not None:
+        before = {action.dest for action in record._actions}
+        registry.module(protocol_id, "recorder").add_arguments(record)
+        record.set_defaults(protocol_options=[a.dest for a in record._actions if a.dest not in before])
+
+    convert = verbs.add_parser("convert", help="convert recordings or bags to a Parquet feature table",
+                               description=_available_text("converters"))
+    convert.add_argument("inputs", nargs="+", type=Path, metavar="INPUT",
+                         help="session directories, trial MCAP files or ROS 1 / ROS 2 bags")
+    convert.add_argument("--protocol", required=True)
+    convert.add_argument("--out", type=Path, required=True, help="output table (.parquet)")
+    convert.add_argument("--topic-map", type=Path, help="YAML file renaming a bag's topics onto the contract")
+    convert.add_argument("--allow-failures", action="store_true",
+                         help="exit 0 even if some trials could not be converted")
+    _add_execution_options(convert)
+    convert.set_defaults(handler=_convert)
+
+    publish = verbs.add_parser("publish", help="publish a table with its splits and data card")
+    publish.add_argument("table", type=Path, metavar="TABLE")
+    publish.add_argument("--protocol", required=True)
+    publish.add_argument("--version", required=True, dest="dataset_version", metavar="V")
+    publish.add_argument("--datasets", type=Path, help="datasets root (default: the repository's datasets/)")
+    publish.set_defaults(handler=_publish)
+
+    learn = verbs.add_parser("learn", help="run a protocol's experiment on a published split",
+                             description=_available_text("learners"))
+    learn.add_argument("protocol", metavar="PROTOCOL")
+    source = learn.add_mutually_exclusive_group()
+    source.add_argument("--dataset", type=Path, help="published dataset directory (default: v1 of the protocol)")
+    source.add_argument("--table", type=Path, help="a feature table; splits are generated on the fly")
+    learn.add_argument("--out", type=Path, required=True, help="report directory")
+    learn.add_argument("--seed", type=int, default=0)
+    learn.add_argument("--quick", action="store_true")
+    learn.set_defaults(handler=_learn)
+
+    reproduce = verbs.add_parser("reproduce", help="record, convert, publish and learn from nothing")
+    reproduce.add_argument("protocol", metavar="PROTOCOL")
+    reproduce.add_argument("--out", type=Path, required=True)
+    reproduce.add_argument("--seed", type=int, default=0)
+    reproduce.add_argument("--quick", action="store_true")
+    _add_execution_options(reproduce)
+    reproduce.set_defaults(handler=_reproduce)
+
+    info = verbs.add_parser("info", help="describe a recording, session, bag, table, split or dataset")
+    info.add_argument("path", type=Path, metavar="PATH")
+    info.add_argument("--json", action="store_true", help="machine-readable output")
+    info.set_defaults(handler=_info)
+
+    doctor = verbs.add_parser("doctor", help="validate a recording, bag, table, split or dataset")
+    doctor.add_argument("path", type=Path, metavar="PATH")
+    doctor.add_argument("--json", action="store_true", help="machine-readable output")
+    doctor.set_defaults(handler=_doctor)
+
+    recover = verbs.add_parser("recover", help="salvage a truncated or corrupt recording")
+    recover.add_argument("source", type=Path, metavar="IN.mcap")
+    recover.add_argument("dest", type=Path, metavar="OUT.mcap")
+    recover.set_defaults(handler=_recover)
+    return parser
+
+
+def _add_execution_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=int, default=1, help="parallel trials (default 1)")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local")
+    parser.add_argument("--address", help="Ray cluster address (with --executor ray)")
+
+
+def _protocol_after(argv: Sequence[str], verb: str) -> str | None:
+    """The positional protocol id following ``verb`` in ``argv``, if it names a registered protocol."""
+    if verb not in argv:
+        return None
+    rest = list(argv)[list(argv).index(verb) + 1:]
+    candidates = [a for a in rest if not a.startswith("-")]
+    if not candidates or candidates[0] not in registry.PROTOCOLS:
+        return None
+    if "-h" in rest or "--help" in rest:
+        try:
+            registry.module(candidates[0], "recorder")
+        except ProtocolUnavailable:
+            return None
+    return candidates[0]
+
+
+def _available_text(part: str) -> str:
+    ids = registry.available(part)
+    return f"Protocols available: {', '.join(ids) if ids else 'none yet'}. Known: {', '.join(registry.PROTOCOLS)}."
+
+
+# --- verbs --------------------------------------------------------------------------------------------
+
+
+def _record(args: argparse.Namespace) -> int:
+    module = registry.module(args.protocol, "recorder")
+    options = {dest: getattr(args, dest) for dest in args.protocol_options}
+    session = module.record_session(args.out, seed=args.seed, workers=args.workers, executor=args.executor,
+                                    address=args.address, quick=args.quick, **options)
+    print(f"session written to {session}")
+    return 0
+
+
+def _convert(args: argparse.Namespace) -> int:
+    module = registry.module(args.protocol, "converters")
+    summary = module.convert(args.inputs, args.out, topic_map=args.topic_map, workers=args.workers,
+                             executor=args.executor, address=args.address, allow_failures=args.allow_failures)
+    print(summary)
+    return 0 if getattr(summary, "ok", True) or args.allow_failures else 1
+
+
+def _publish(args: argparse.Namespace) -> int:
+    from afford_data import pipeline
+
+    directory = pipeline.publish(args.table, args.protocol, args.dataset_version, datasets_root=args.datasets)
+    print(f"published {directory}")
+    return 0
+
+
+def _learn(args: argparse.Namespace) -> int:
+    from afford_data import pipeline
+
+    results = pipeline.learn(args.protocol, args.out, dataset=args.dataset, table=args.table,
+                             quick=args.quick, seed=args.seed)
+    print(pipeline.format_metrics(results))
+    print(f"report: {args.out / 'results.md'}")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from afford_data import pipeline
+
+    report = pipeline.reproduce(args.protocol, args.out, quick=args.quick, seed=args.seed,
+                                workers=args.workers, executor=args.executor, address=args.address)
+    print(f"report: {report}")
+    return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    from afford_data import pipeline
+
+    description = pipeline.describe(args.path)
+    print(json.dumps(description, indent=2, default=str) if args.json else _format_description(description))
+    return 0
+
+
+def _doctor(args: argparse.Namespace) -> int:
+    from afford_data import pipeline
+
+    checks = pipeline.doctor(args.path)
+    failed = [c for c in checks if not c.ok]
+    if args.json:
+        print(json.dumps({"path": str(args.path), "ok": not failed,
+                          "checks": [{"name": c.name, "ok": c.ok, "detail": c.detail} for c in checks]},
+                         indent=2))
+    else:
+        for check in checks:
+            print(f"{'ok  ' if check.ok else 'FAIL'}  {check.name}: {check.detail}")
+        print(f"{len(checks) - len(failed)} passed, {len(failed)} failed")
+    return 1 if failed else 0
+
+
+def _recover(args: argparse.Namespace) -> int:
+    from afford_data.recover import recover
+
+    report = recover(args.source, args.dest)
+    print(report)
+    return 0
+
+
+def _format_description(description: dict[str, Any], indent: int = 0) -> str:
+    lines = []
+    pad = "  " * indent
+    for key, value in description.items():
+        if isinstance(value, dict):
+            lines.append(f"{pad}{key}:")
+            lines.append(_format_description(value, indent + 1))
+        elif isinstance(value, list) and value and isinstance(value[0], dict):
+            lines.append(f"{pad}{key}:")
+            for item in value:
+                lines.append(f"{pad}  - " + ", ".join(f"{k}={v}" for k, v in item.items()))
+        else:
+            lines.append(f"{pad}{key}: {value}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,205 @@
+"""The pipeline layer: what chains recorder, converters and learners, and what the CLI dispatches on paths.
+
+This is the one module that reaches all three parts (through ``afford_data.registry``), so the parts
+themselves never import each other.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from afford_data import registry
+from afford_data.checks import Check
+from afford_data.errors import InputError
+
+SESSION_FILE = "session.json"
+DATASET_TABLE = "features.parquet"
+
+
+# --- published splits per protocol -------------------------------------------------------------------
+
+
+def _ridge2009_splits(table: Any) -> list[Any]:
+    from afford_data import splits
+
+    return [splits.leave_one_group_out(table, "object", name="leave-one-object-out")]
+
+
+def _mar2015_splits(table: Any) -> list[Any]:
+    from afford_data import splits
+
+    return [
+        splits.per_group_fraction(table, "tool_pose", 0.75, seed=0, name="prediction"),
+        splits.leave_one_group_out(table, "tool_pose", name="leave-one-tool-pose-out"),
+    ]
+
+
+PUBLISHED_SPLITS: dict[str, Callable[[Any], list[Any]]] = {
+    "ridge2009": _ridge2009_splits,
+    "mar2015": _mar2015_splits,
+}
+
+
+def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Path | None = None,
+            commands: list[str] | None = None) -> Path:
+    """Publish ``table_path`` as ``<datasets_root>/<protocol>/<version>`` with the protocol's splits."""
+    from afford_data import datasets, tables
+
+    registry.get(protocol)
+    if protocol not in PUBLISHED_SPLITS:
+        raise InputError(f"protocol {protocol!r} has no published splits defined; "
+                         f"protocols with splits: {', '.join(PUBLISHED_SPLITS)}")
+    table = tables.read_table(table_path)
+    splits = PUBLISHED_SPLITS[protocol](table)
+    card = {"commands": commands or [f"afford publish {table_path} --protocol {protocol} --version {version}"]}
+    return datasets.publish(table_path, protocol, version, datasets_root or datasets.default_root(), splits, card)
+
+
+def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path | None = None,
+          quick: bool = False, seed: int = 0) -> dict[str, Any]:
+    """Run ``protocol``'s experiment; by default on its published v1 dataset."""
+    from afford_data import datasets
+
+    module = registry.module(protocol, "learners")
+    if dataset is None and table is None:
+        dataset = datasets.default_root() / protocol / "v1"
+        if not dataset.is_dir():
+            raise InputError(f"no published dataset at {dataset}; pass --dataset or --table, "
+                             f"or run `afford reproduce {protocol}`")
+    return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed)
+
+
+def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, workers: int = 1,
+              executor: str = "local", address: str | None = None) -> Path:
+    """Record → convert → publish → learn from nothing, under ``out``; returns the report's path."""
+    out = Path(out)
+    recorder = registry.module(protocol, "recorder")
+    converter = registry.module(protocol, "converters")
+    registry.module(protocol, "learners")
+    flags = " --quick" if quick else ""
+    session = recorder.record_session(out / "recordings" / protocol, seed=seed, workers=workers,
+                                      executor=executor, address=address, quick=quick)
+    table_path = out / f"{protocol}.parquet"
+    converter.convert([session], table_path, workers=workers, executor=executor, address=address)
+    commands = [
+        f"afford record {protocol} --out {session} --seed {seed}{flags}",
+        f"afford convert {session} --protocol {protocol} --out {table_path}",
+        f"afford publish {table_path} --protocol {protocol} --version v1 --datasets {out / 'datasets'}",
+    ]
+    dataset = publish(table_path, protocol, "v1", datasets_root=out / "datasets", commands=commands)
+    report = out / "report"
+    learn(protocol, report, dataset=dataset, quick=quick, seed=seed)
+    return report / "results.md"
+
+
+def format_metrics(results: dict[str, Any]) -> str:
+    """The metrics of a results dict as aligned lines: ours (mean ± std) beside the paper's."""
+    lines = []
+    for name, metric in results.get("metrics", {}).items():
+        paper = metric.get("paper")
+        paper_text = "—" if paper is None else f"{paper:.4g}"
+        lines.append(f"{name:<28} {metric['mean']:.4f} ± {metric.get('std', 0.0):.4f}   paper {paper_text}")
+    return "\n".join(lines)
+
+
+# --- info and doctor ---------------------------------------------------------------------------------
+
+
+def kind_of(path: Path) -> str:
+    """What ``path`` is: session, dataset, table, split or bag (recordings and foreign bags alike)."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file or directory")
+    if path.is_dir():
+        if (path / SESSION_FILE).is_file():
+            return "session"
+        if (path / DATASET_TABLE).is_file():
+            return "dataset"
+        return "bag"
+    if path.suffix == ".parquet":
+        return "table"
+    if path.suffix == ".json":
+        return "split"
+    return "bag"
+
+
+def describe(path: Path) -> dict[str, Any]:
+    """A JSON-able description of any path ``afford info`` accepts."""
+    kind = kind_of(path)
+    if kind == "session":
+        return _describe_session(Path(path))
+    if kind == "dataset":
+        from afford_data import table_checks
+
+        description = {"kind": "dataset", "path": str(path),
+                       "table": table_checks.describe_table(Path(path) / DATASET_TABLE)}
+        description["splits"] = [table_checks.describe_split(p) for p in sorted((Path(path) / "splits").glob("*.json"))]
+        return description
+    if kind == "table":
+        from afford_data import table_checks
+
+        return {"kind": "table", **table_checks.describe_table(path)}
+    if kind == "split":
+        from afford_data import table_checks
+
+        return {"kind": "split", **table_checks.describe_split(path)}
+    from afford_data import inspect
+
+    return {"kind": "bag", **inspect.describe_bag(path)}
+
+
+def doctor(path: Path) -> list[Check]:
+    """Every check ``afford doctor`` runs on ``path``."""
+    kind = kind_of(path)
+    path = Path(path)
+    if kind == "session":
+        return _check_session(path)
+    from afford_data import table_checks
+
+    if kind == "dataset":
+        checks = table_checks.check_table(path / DATASET_TABLE)
+        for split in sorted((path / "splits").glob("*.json")):
+            checks += table_checks.check_split(split, path / DATASET_TABLE)
+        return checks
+    if kind == "table":
+        return table_checks.check_table(path)
+    if kind == "split":
+        table = path.parent.parent / DATASET_TABLE
+        return table_checks.check_split(path, table if table.is_file() else None)
+    from afford_data import inspect
+
+    return inspect.check_recording(path)
+
+
+def _read_session(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads((path / SESSION_FILE).read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise InputError(f"{path / SESSION_FILE}: not a readable session file ({error})") from None
+
+
+def _describe_session(path: Path) -> dict[str, Any]:
+    session = _read_session(path)
+    trials = sorted(path.glob("trial-*.mcap"))
+    partial = sorted(path.glob("trial-*.mcap.part"))
+    return {"kind": "session", "path": str(path), "protocol": session.get("protocol"),
+            "seed": session.get("seed"), "trials_finished": len(trials), "trials_partial": len(partial),
+            "trials_planned": session.get("trials_planned", session.get("n_trials")),
+            "config": session.get("config")}
+
+
+def _check_session(path: Path) -> list[Check]:
+    from afford_data import inspect
+
+    session = _read_session(path)
+    checks = [Check("session.json", True, f"protocol {session.get('protocol')}, seed {session.get('seed')}")]
+    partial = sorted(path.glob("trial-*.mcap.part"))
+    checks.append(Check("no unfinished trials", not partial,
+                        "none" if not partial else f"{len(partial)} unfinished: {', '.join(p.name for p in partial)}"
+                        " (rerun `afford record` to finish them, or `afford recover` to salvage)"))
+    for trial in sorted(path.glob("trial-*.mcap")):
+        checks += [Check(f"{trial.name}: {c.name}", c.ok, c.detail) for c in inspect.check_recording(trial)]
+    return checks

@@ -61,9 +61,9 @@ def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Pat
 def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path | None = None,
           quick: bool = False, seed: int = 0) -> dict[str, Any]:
     """Run ``protocol``'s experiment; by default on its published v1 dataset."""
+    module = registry.module(protocol, "learners")
     from afford_data import datasets
 
-    module = registry.module(protocol, "learners")
     if dataset is None and table is None:
         dataset = datasets.default_root() / protocol / "v1"
         if not dataset.is_dir():

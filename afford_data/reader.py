@@ -1,0 +1,483 @@
+"""One reader for every bag the toolkit meets: our MCAP recordings (and any ``ros2``-profile MCAP file),
+rosbag2 bags (a directory with ``metadata.yaml``, a bare ``.db3``) and ROS 1 ``.bag`` files.
+
+MCAP files are read by :mod:`afford_data.salvage`, so a truncated or corrupt file yields everything up to
+its last sound chunk, skipping only damaged chunks, and :attr:`Bag.report` says what was lost. rosbag2
+directories, ``.db3`` and ROS 1 files go through ``rosbags.highlevel.AnyReader``. Messages come out as the
+contract's message classes (ROS 1 types are migrated field by field, e.g. ``CameraInfo.K`` → ``k``) in
+log-time order. Anything that cannot be read as a bag raises :class:`afford_data.errors.InputError`.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import struct
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any, BinaryIO, Self
+
+import cv2
+import numpy as np
+from rosbags.convert.converter import migrate_message
+from rosbags.highlevel import AnyReader
+from rosbags.serde import SerdeError
+from rosbags.typesys import Stores, TypesysError, get_types_from_idl, get_types_from_msg, get_typestore
+from rosbags.typesys.base import Nodetype
+from rosbags.typesys.store import Typestore
+
+from afford_data import messages, salvage
+from afford_data.errors import InputError
+from afford_data.topicmap import TopicMap, load_topic_map
+
+ROS1_MAGIC = b"#ROSBAG V2.0\n"
+SQLITE_MAGIC = b"SQLite format 3\x00"
+BAG_SUFFIXES = (".mcap", ".db3", ".bag")
+IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
+_DECODE_ERRORS = (SerdeError, struct.error, IndexError, ValueError, KeyError, UnicodeDecodeError,
+                  AssertionError)
+
+Decoder = Callable[[memoryview | bytes], Any]
+
+
+@dataclass(frozen=True)
+class ReadReport:
+    """What reading a bag lost: ``complete`` is False when anything was skipped or the file is unfinished."""
+
+    complete: bool = True
+    skipped_chunks: int = 0
+    skipped_bytes: int = 0
+    reason: str = ""
+
+
+class Bag(ABC):
+    """An open bag. Use as a context manager; topic names are after the topic map."""
+
+    path: Path
+    kind: str
+
+    def __init__(self, path: Path, raw_topics: dict[str, str], topic_map: TopicMap | None) -> None:
+        self.path = path
+        self._names = topic_map.apply(raw_topics) if topic_map else {name: name for name in raw_topics}
+        self._raw = {name: raw for raw, name in self._names.items()}
+        self.topics: dict[str, str] = {self._names[raw]: typename for raw, typename in raw_topics.items()}
+        """``{topic: typename}`` of every topic in the bag."""
+
+    @property
+    @abstractmethod
+    def message_counts(self) -> dict[str, int]:
+        """``{topic: number of messages}`` (as far as the bag could be read)."""
+
+    @property
+    def report(self) -> ReadReport:
+        """What was skipped so far (final once a full pass over :meth:`messages` is done)."""
+        return ReadReport()
+
+    @property
+    def metadata(self) -> list[tuple[str, dict[str, str]]]:
+        """MCAP metadata records ``(name, data)``; empty for other formats."""
+        return []
+
+    def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None,
+                 end_ns: int | None = None) -> Iterator[tuple[str, int, Any]]:
+        """``(topic, log_time_ns, message)`` in log-time order, for ``topics`` (default all) with
+        ``start_ns <= log_time_ns < end_ns``."""
+        if topics is None:
+            raw = list(self._names)
+        else:
+            wanted = [topics] if isinstance(topics, str) else list(topics)
+            if missing := [name for name in wanted if name not in self._raw]:
+                raise InputError(f"{self.path} has no topic {', '.join(missing)} "
+                                 f"(topics: {', '.join(sorted(self.topics)) or 'none'})")
+            raw = [self._raw[name] for name in wanted]
+        for topic, log_time, message in self._messages(raw, start_ns, end_ns):
+            yield self._names[topic], log_time, message
+
+    def images(self, topic: str, start_ns: int | None = None,
+               end_ns: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
+        """``(log_time_ns, pixels)`` of an ``Image`` or ``CompressedImage`` topic, as numpy arrays
+        ((H, W) or (H, W, C), RGB channel order for decoded colour)."""
+        typename = self.topics.get(topic)
+        if typename is not None and typename not in IMAGE_TYPES:
+            raise InputError(f"{self.path}: {topic} carries {typename}, not an image")
+        for _, log_time, message in self.messages([topic], start_ns, end_ns):
+            yield log_time, _pixels(message, topic, log_time)
+
+    @abstractmethod
+    def _messages(self, raw_topics: list[str], start_ns: int | None,
+                  end_ns: int | None) -> Iterator[tuple[str, int, Any]]: ...
+
+    @abstractmethod
+    def close(self) -> None:
+        """Release the file."""
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+
+def open_bag(path: str | Path, topic_map: TopicMap | str | Path | None = None) -> Bag:
+    """Open the bag at ``path`` (format detected from content); ``topic_map`` a :class:`TopicMap` or the
+    path of a topic map YAML file."""
+    if topic_map is not None and not isinstance(topic_map, TopicMap):
+        topic_map = load_topic_map(topic_map)
+    kind, target = detect(Path(path))
+    if kind == "mcap":
+        return McapBag(target, topic_map)
+    return RosbagsBag(target, kind, topic_map)
+
+
+def detect(path: Path) -> tuple[str, Path]:
+    """``(kind, file or directory to open)`` with kind ``mcap``, ``rosbag2`` or ``rosbag1``; raises
+    :class:`InputError` for anything that is not a bag or is named as another format."""
+    if path.is_dir():
+        if (path / "metadata.yaml").is_file():
+            return "rosbag2", path
+        inside = sorted(p for p in path.iterdir() if p.suffix in BAG_SUFFIXES and p.is_file())
+        if not inside:
+            raise InputError(f"{path} is a directory without a bag (no metadata.yaml and no "
+                             f"{', '.join(BAG_SUFFIXES)} file)")
+        if len(inside) > 1:
+            raise InputError(f"{path} has no metadata.yaml and several bag files; open one of: "
+                             f"{', '.join(p.name for p in inside)}")
+        path = inside[0]
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(len(SQLITE_MAGIC))
+    except FileNotFoundError:
+        raise InputError(f"{path} does not exist") from None
+    except OSError as exc:
+        raise InputError(f"cannot open {path}: {exc.strerror or exc}") from None
+    if not head:
+        raise InputError(f"{path} is empty")
+    if head.startswith(salvage.MAGIC) or salvage.MAGIC.startswith(head):
+        return "mcap", path
+    if head.startswith(ROS1_MAGIC[: len(head)]):
+        if path.suffix != ".bag":
+            raise InputError(f"{path} is a ROS 1 bag, not a ROS 2 {path.suffix or 'bag'} file; "
+                             "rename it to *.bag")
+        return "rosbag1", path
+    if head == SQLITE_MAGIC:
+        if path.suffix != ".db3":
+            raise InputError(f"{path} is a rosbag2 SQLite file named {path.suffix or 'without suffix'}; "
+                             "rename it to *.db3")
+        return "rosbag2", path
+    expected = {".mcap": "an MCAP file (wrong magic)", ".db3": "a rosbag2 SQLite file",
+                ".bag": "a ROS 1 bag (no #ROSBAG V2.0 header)"}
+    raise InputError(f"{path} is not {expected.get(path.suffix, 'a bag (unrecognised content)')}")
+
+
+# --- MCAP ------------------------------------------------------------------------------------------
+
+
+class McapBag(Bag):
+    """An MCAP file read through the salvage scanner."""
+
+    kind = "mcap"
+
+    def __init__(self, path: Path, topic_map: TopicMap | None) -> None:
+        self._scan = salvage.scan(path)
+        self._stream: BinaryIO = open(path, "rb")  # noqa: SIM115 (closed by close)
+        self._bad: dict[int, tuple[int, str]] = {}  # chunk offset -> (record size, reason)
+        self._counts: dict[int, int] = dict(self._scan.summary_message_counts or {})
+        if not self._scan.summary_ok:
+            self._harvest()
+        self._decoders: dict[int, Decoder | str] = {}
+        self._channel_topics: dict[int, str] = {}
+        raw_topics: dict[str, str] = {}
+        for channel in self._scan.channels.values():
+            schema = self._scan.schemas.get(channel.schema_id)
+            raw_topics.setdefault(channel.topic, schema.name if schema else "")
+            self._channel_topics[channel.id] = channel.topic
+        super().__init__(path, raw_topics, topic_map)
+
+    @property
+    def scan(self) -> salvage.McapScan:
+        """The file's index (schemas, channels, chunks, damage)."""
+        return self._scan
+
+    @property
+    def metadata(self) -> list[tuple[str, dict[str, str]]]:
+        return list(self._scan.metadata)
+
+    @property
+    def message_counts(self) -> dict[str, int]:
+        counts = dict.fromkeys(self.topics, 0)
+        for channel_id, count in self._counts.items():
+            if channel_id in self._channel_topics:
+                counts[self._names[self._channel_topics[channel_id]]] += count
+        return counts
+
+    @property
+    def report(self) -> ReadReport:
+        scan = self._scan
+        reasons = [damage.reason for damage in scan.damage]
+        reasons += [f"chunk at byte {offset}: {why}" for offset, (_, why) in sorted(self._bad.items())]
+        if scan.data_end_offset is None:
+            reasons.append("the file has no data end record: the writer did not finish")
+        elif not scan.summary_ok:
+            reasons.append("the file has no sound summary")
+        skipped = sum(1 for damage in scan.damage if damage.record == "chunk")
+        return ReadReport(
+            complete=scan.complete and not self._bad,
+            skipped_chunks=skipped + len(self._bad),
+            skipped_bytes=sum(d.length for d in scan.damage) + sum(n for n, _ in self._bad.values()),
+            reason="; ".join(reasons),
+        )
+
+    def close(self) -> None:
+        self._stream.close()
+
+    def chunk_data(self, chunk: salvage.ChunkInfo) -> bytes | None:
+        """The decompressed records of ``chunk``, or None (noted in :attr:`report`) when it is damaged."""
+        if chunk.offset in self._bad:
+            return None
+        try:
+            return salvage.load_chunk(self._stream, chunk)
+        except salvage.ChunkDamaged as exc:
+            self._bad[chunk.offset] = (chunk.end - chunk.offset, str(exc))
+            return None
+
+    def _harvest(self) -> None:
+        """Without a summary, read every chunk once for its schemas, channels and message counts."""
+        for chunk in self._scan.chunks:
+            data = self.chunk_data(chunk)
+            if data is None:
+                continue
+            try:
+                for opcode, body in salvage.chunk_records(data):
+                    if opcode == salvage.OP_MESSAGE:
+                        channel_id = struct.unpack_from("<H", body, 0)[0]
+                        self._counts[channel_id] = self._counts.get(channel_id, 0) + 1
+                    elif opcode == salvage.OP_SCHEMA:
+                        schema = salvage.parse_schema(body)
+                        self._scan.schemas.setdefault(schema.id, schema)
+                    elif opcode == salvage.OP_CHANNEL:
+                        channel = salvage.parse_channel(body)
+                        self._scan.channels.setdefault(channel.id, channel)
+            except (salvage.ChunkDamaged, ValueError, struct.error) as exc:
+                self._bad[chunk.offset] = (chunk.end - chunk.offset, str(exc))
+        for message in self._scan.loose_messages:
+            self._counts[message.channel_id] = self._counts.get(message.channel_id, 0) + 1
+
+    def _decoder(self, channel_id: int) -> Decoder | str:
+        """The decode function of a channel, or why it cannot be decoded."""
+        if channel_id not in self._decoders:
+            self._decoders[channel_id] = self._make_decoder(self._scan.channels[channel_id])
+        return self._decoders[channel_id]
+
+    def _make_decoder(self, channel: salvage.ChannelInfo) -> Decoder | str:
+        if channel.message_encoding != "cdr":
+            return f"message encoding {channel.message_encoding!r} is not cdr"
+        schema = self._scan.schemas.get(channel.schema_id)
+        if schema is None:
+            return ("no schema" if channel.schema_id == 0
+                    else f"schema {channel.schema_id} is missing (lost with a damaged chunk)")
+        ours = messages.typestore()
+        if schema.encoding == "" or not schema.data:
+            if schema.name in ours.types:
+                return _cdr_decoder(ours, schema.name)
+            return f"unknown message type {schema.name} (the file embeds no definition)"
+        try:
+            text = schema.data.decode("utf-8")
+            if schema.encoding == "ros2msg":
+                types = get_types_from_msg(text, schema.name)
+            elif schema.encoding in ("ros2idl", "omgidl"):
+                types = get_types_from_idl(text)
+            else:
+                return f"schema encoding {schema.encoding!r} is not ros2msg or ros2idl"
+        except (UnicodeDecodeError, TypesysError) as exc:
+            return f"the definition of {schema.name} does not parse: {_first_line(exc)}"
+        if all(ours.fielddefs.get(name) == definition for name, definition in types.items()):
+            return _cdr_decoder(ours, schema.name)
+        store = get_typestore(Stores.EMPTY)
+        try:
+            store.register(types)
+            store.generate_msgdef(schema.name)
+        except (TypesysError, KeyError) as exc:
+            return f"the definition of {schema.name} is incomplete or conflicting: {_first_line(exc)}"
+        return _cdr_decoder(store, schema.name)
+
+    def _messages(self, raw_topics: list[str], start_ns: int | None,
+                  end_ns: int | None) -> Iterator[tuple[str, int, Any]]:
+        wanted = set(raw_topics)
+        channel_ids = {cid for cid, topic in self._channel_topics.items() if topic in wanted}
+        decoders: dict[int, Decoder] = {}
+        for channel_id in sorted(channel_ids):
+            decoder = self._decoder(channel_id)
+            if isinstance(decoder, str):
+                raise InputError(f"{self.path}: cannot decode {self._channel_topics[channel_id]}: {decoder}")
+            decoders[channel_id] = decoder
+        low = start_ns if start_ns is not None else 0
+        high = end_ns if end_ns is not None else 1 << 64
+        for channel_id, log_time, data in self._records(channel_ids, low, high):
+            topic = self._channel_topics[channel_id]
+            try:
+                message = decoders[channel_id](data)
+            except _DECODE_ERRORS as exc:
+                raise InputError(f"{self.path}: message on {topic} at {log_time} ns does not decode: "
+                                 f"{_first_line(exc)}") from None
+            yield topic, log_time, message
+
+    def _records(self, channel_ids: set[int], low: int, high: int) -> Iterator[tuple[int, int, memoryview]]:
+        """``(channel_id, log_time, data)`` of matching messages, merged across chunks in log-time order."""
+        sources: list[tuple[int, int, salvage.ChunkInfo | salvage.LooseMessage]] = []
+        for chunk in self._scan.chunks:
+            if chunk.end_ns < low or chunk.start_ns >= high or chunk.offset in self._bad:
+                continue
+            if chunk.channel_ids and not chunk.channel_ids & channel_ids:
+                continue
+            sources.append((chunk.start_ns, chunk.offset, chunk))
+        for loose in self._scan.loose_messages:
+            if loose.channel_id in channel_ids and low <= loose.log_time < high:
+                sources.append((loose.log_time, loose.offset, loose))
+        sources.sort(key=lambda source: (source[0], source[1]))
+        heap: list[tuple[int, int, int, memoryview]] = []
+        order = itertools.count()
+        index = 0
+        while index < len(sources) or heap:
+            while index < len(sources) and (not heap or sources[index][0] <= heap[0][0]):
+                for channel_id, log_time, data in self._source_records(sources[index][2], channel_ids):
+                    if low <= log_time < high:
+                        heapq.heappush(heap, (log_time, next(order), channel_id, data))
+                index += 1
+            if heap:
+                log_time, _, channel_id, data = heapq.heappop(heap)
+                yield channel_id, log_time, data
+
+    def _source_records(self, source: salvage.ChunkInfo | salvage.LooseMessage,
+                        channel_ids: set[int]) -> Iterator[tuple[int, int, memoryview]]:
+        if isinstance(source, salvage.LooseMessage):
+            self._stream.seek(source.offset + 9)
+            body = memoryview(self._stream.read(source.length))
+            yield source.channel_id, source.log_time, salvage.message_data(body)
+            return
+        data = self.chunk_data(source)
+        if data is None:
+            return
+        try:
+            records = [(opcode, body) for opcode, body in salvage.chunk_records(data)
+                       if opcode == salvage.OP_MESSAGE]
+        except salvage.ChunkDamaged as exc:
+            self._bad[source.offset] = (source.end - source.offset, str(exc))
+            return
+        for _, body in records:
+            channel_id, _, log_time, _ = salvage.message_header(body)
+            if channel_id in channel_ids:
+                yield channel_id, log_time, salvage.message_data(body)
+
+
+def _cdr_decoder(store: Typestore, typename: str) -> Decoder:
+    return lambda data: store.deserialize_cdr(data, typename)
+
+
+# --- rosbag2 and ROS 1 through rosbags --------------------------------------------------------------
+
+
+class RosbagsBag(Bag):
+    """A rosbag2 directory or ``.db3`` file, or a ROS 1 bag, read through ``rosbags.highlevel.AnyReader``."""
+
+    def __init__(self, path: Path, kind: str, topic_map: TopicMap | None) -> None:
+        self.kind = kind
+        try:
+            self._reader = AnyReader([path], default_typestore=messages.typestore())
+            self._reader.open()
+        except Exception as exc:  # rosbags raises many types for broken bags; report them as one line
+            raise InputError(f"cannot read {path} as a {_KIND_NAMES[kind]}: {_first_line(exc)}") from None
+        connections = self._reader.connections
+        self._decoders = {connection.id: self._make_decoder(connection.msgtype) for connection in connections}
+        super().__init__(path, {c.topic: c.msgtype for c in connections}, topic_map)
+
+    @property
+    def message_counts(self) -> dict[str, int]:
+        counts = dict.fromkeys(self.topics, 0)
+        for connection in self._reader.connections:
+            counts[self._names[connection.topic]] += connection.msgcount
+        return counts
+
+    def close(self) -> None:
+        if self._reader.stack is not None:
+            self._reader.close()
+
+    def _make_decoder(self, typename: str) -> Decoder:
+        theirs, ours = self._reader.typestore, messages.typestore()
+        known = typename in ours.types
+        if self._reader.is2:
+            if known and _same_definition(theirs, ours, typename):
+                return lambda data: ours.deserialize_cdr(data, typename)
+            return lambda data: theirs.deserialize_cdr(data, typename)
+        if known:
+            cache: dict[str, object] = {}
+            return lambda data: migrate_message(theirs, ours, typename, typename, cache,
+                                                theirs.deserialize_ros1(data, typename))
+        return lambda data: theirs.deserialize_ros1(data, typename)
+
+    def _messages(self, raw_topics: list[str], start_ns: int | None,
+                  end_ns: int | None) -> Iterator[tuple[str, int, Any]]:
+        wanted = set(raw_topics)
+        connections = [c for c in self._reader.connections if c.topic in wanted]
+        if not connections:
+            return
+        stream = self._reader.messages(connections=connections, start=start_ns, stop=end_ns)
+        while True:
+            try:
+                connection, log_time, data = next(stream)
+            except StopIteration:
+                return
+            except Exception as exc:  # see __init__
+                raise InputError(f"{self.path}: reading failed: {_first_line(exc)}") from None
+            try:
+                message = self._decoders[connection.id](data)
+            except _DECODE_ERRORS as exc:
+                raise InputError(f"{self.path}: message on {connection.topic} at {log_time} ns does not "
+                                 f"decode: {_first_line(exc)}") from None
+            yield connection.topic, log_time, message
+
+
+_KIND_NAMES = {"rosbag2": "rosbag2 bag", "rosbag1": "ROS 1 bag"}
+
+
+def _same_definition(theirs: Typestore, ours: Typestore, typename: str) -> bool:
+    """Whether ``typename`` and every type it nests are defined field for field alike in both stores."""
+    pending, seen = [typename], set()
+    while pending:
+        name = pending.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        mine, other = ours.fielddefs.get(name), theirs.fielddefs.get(name)
+        if mine is None or other is None or mine[1] != other[1]:
+            return False
+        for _, (node, detail) in mine[1]:
+            inner = detail[0] if node in (Nodetype.SEQUENCE, Nodetype.ARRAY) else (node, detail)
+            if inner[0] == Nodetype.NAME:
+                pending.append(inner[1])
+    return True
+
+
+# --- images ----------------------------------------------------------------------------------------
+
+
+def _pixels(message: Any, topic: str, log_time: int) -> np.ndarray:
+    try:
+        if message.__msgtype__ == "sensor_msgs/msg/Image":
+            return messages.array_from_image(message)
+        pixels = cv2.imdecode(np.asarray(message.data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+    except messages.MessageError as exc:
+        raise InputError(f"image on {topic} at {log_time} ns: {exc}") from None
+    if pixels is None:
+        raise InputError(f"compressed image on {topic} at {log_time} ns ({message.format!r}) does not decode")
+    if pixels.ndim == 3 and pixels.shape[2] == 3:
+        return cv2.cvtColor(pixels, cv2.COLOR_BGR2RGB)
+    return pixels
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__

@@ -1,0 +1,58 @@
+"""Local executors: in-process and a spawned pool give the same outcomes; failures are Outcome.error."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from afford_data.executors import InProcessExecutor, Outcome, PoolExecutor, make_executor
+
+ITEMS = ["[1, 2]", "{bad", "3", '"x\\ny"', "[1,\n"]
+EXPECTED = {
+    (0, json.dumps([1, 2]), None),
+    (1, "null", "JSONDecodeError: Expecting property name enclosed in double quotes: line 1 column 2 (char 1)"),
+    (2, "3", None),
+    (3, json.dumps("x\ny"), None),
+    (4, "null", "JSONDecodeError: Expecting value: line 2 column 1 (char 4)"),
+}
+
+
+def outcomes(executor_outcomes: list[Outcome]) -> set[tuple[int, str, str | None]]:
+    return {(o.index, json.dumps(o.value), o.error) for o in executor_outcomes}
+
+
+def test_in_process_runs_every_item_and_reports_failures() -> None:
+    with make_executor("local", workers=1) as executor:
+        assert isinstance(executor, InProcessExecutor)
+        results = list(executor.imap_unordered(json.loads, ITEMS))
+    assert outcomes(results) == EXPECTED
+    assert [o.ok for o in sorted(results, key=lambda o: o.index)] == [True, False, True, True, False]
+
+
+def test_pool_of_two_gives_the_same_outcomes_and_survives_a_dead_worker() -> None:
+    with make_executor("local", workers=2) as executor:
+        assert isinstance(executor, PoolExecutor)
+        assert outcomes(list(executor.imap_unordered(json.loads, ITEMS))) == EXPECTED
+        (crashed,) = executor.imap_unordered(os._exit, [3])
+        assert crashed.index == 0 and crashed.error is not None
+        assert crashed.error.startswith("BrokenProcessPool: ") and "\n" not in crashed.error
+        assert outcomes(list(executor.imap_unordered(json.loads, ITEMS))) == EXPECTED
+
+
+def test_leaving_the_loop_early_cancels_the_rest() -> None:
+    with make_executor("local", workers=2) as executor:
+        for outcome in executor.imap_unordered(json.loads, ITEMS * 20):
+            assert outcome.index < 4
+            break
+        assert outcomes(list(executor.imap_unordered(json.loads, ITEMS))) == EXPECTED
+
+
+def test_bad_arguments_are_refused() -> None:
+    with pytest.raises(ValueError, match="workers must be at least 1"):
+        make_executor("local", workers=0)
+    with pytest.raises(ValueError, match="kind must be 'local' or 'ray'"):
+        make_executor("dask")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="address is only meaningful"):
+        make_executor("local", address="auto")

@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 from rosbags.convert.converter import migrate_message
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces.typing import Typesdict
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, TypesysError, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.base import Nodetype
@@ -72,9 +73,18 @@ class Bag(ABC):
         """``{topic: number of messages}`` (as far as the bag could be read)."""
 
     @property
+    @abstractmethod
+    def time_span(self) -> tuple[int, int] | None:
+        """``(first, last)`` log time in nanoseconds, None for a bag without messages."""
+
+    @property
     def report(self) -> ReadReport:
         """What was skipped so far (final once a full pass over :meth:`messages` is done)."""
         return ReadReport()
+
+    def undecodable(self, topic: str) -> str:
+        """Why messages on ``topic`` cannot be decoded, or ``""`` when they can."""
+        return ""
 
     @property
     def metadata(self) -> list[tuple[str, dict[str, str]]]:
@@ -215,6 +225,38 @@ class McapBag(Bag):
         return counts
 
     @property
+    def time_span(self) -> tuple[int, int] | None:
+        bounds = [(c.start_ns, c.end_ns) for c in self._scan.chunks if c.offset not in self._bad]
+        bounds += [(m.log_time, m.log_time) for m in self._scan.loose_messages]
+        if not bounds:
+            return None
+        return min(b[0] for b in bounds), max(b[1] for b in bounds)
+
+    def undecodable(self, topic: str) -> str:
+        raw = self._raw.get(topic)
+        reasons = [self._decoder(cid) for cid, name in self._channel_topics.items() if name == raw]
+        return "; ".join(sorted({r for r in reasons if isinstance(r, str)}))
+
+    def schema_problems(self) -> list[str]:
+        """Why each schema of the file that does not parse fails, as ``name: reason``."""
+        problems = []
+        for schema in self._scan.schemas.values():
+            parsed = _parse_schema(schema)
+            if isinstance(parsed, str):
+                problems.append(f"{schema.name}: {parsed}")
+        return problems
+
+    @property
+    def message_counts_by_channel(self) -> dict[int, int]:
+        """``{channel id: number of messages}``, from the summary or, without one, from the sound chunks."""
+        return dict(self._counts)
+
+    @property
+    def damaged_chunks(self) -> dict[int, str]:
+        """``{chunk offset: why it was skipped}`` for the chunks found damaged so far."""
+        return {offset: why for offset, (_, why) in self._bad.items()}
+
+    @property
     def report(self) -> ReadReport:
         scan = self._scan
         reasons = [damage.reason for damage in scan.damage]
@@ -284,16 +326,9 @@ class McapBag(Bag):
             if schema.name in ours.types:
                 return _cdr_decoder(ours, schema.name)
             return f"unknown message type {schema.name} (the file embeds no definition)"
-        try:
-            text = schema.data.decode("utf-8")
-            if schema.encoding == "ros2msg":
-                types = get_types_from_msg(text, schema.name)
-            elif schema.encoding in ("ros2idl", "omgidl"):
-                types = get_types_from_idl(text)
-            else:
-                return f"schema encoding {schema.encoding!r} is not ros2msg or ros2idl"
-        except (UnicodeDecodeError, TypesysError) as exc:
-            return f"the definition of {schema.name} does not parse: {_first_line(exc)}"
+        types = _parse_schema(schema)
+        if isinstance(types, str):
+            return types
         if all(ours.fielddefs.get(name) == definition for name, definition in types.items()):
             return _cdr_decoder(ours, schema.name)
         store = get_typestore(Stores.EMPTY)
@@ -314,9 +349,7 @@ class McapBag(Bag):
             if isinstance(decoder, str):
                 raise InputError(f"{self.path}: cannot decode {self._channel_topics[channel_id]}: {decoder}")
             decoders[channel_id] = decoder
-        low = start_ns if start_ns is not None else 0
-        high = end_ns if end_ns is not None else 1 << 64
-        for channel_id, log_time, data in self._records(channel_ids, low, high):
+        for channel_id, _, log_time, _, data in self.raw_messages(channel_ids, start_ns, end_ns):
             topic = self._channel_topics[channel_id]
             try:
                 message = decoders[channel_id](data)
@@ -325,8 +358,14 @@ class McapBag(Bag):
                                  f"{_first_line(exc)}") from None
             yield topic, log_time, message
 
-    def _records(self, channel_ids: set[int], low: int, high: int) -> Iterator[tuple[int, int, memoryview]]:
-        """``(channel_id, log_time, data)`` of matching messages, merged across chunks in log-time order."""
+    def raw_messages(self, channel_ids: set[int] | None = None, start_ns: int | None = None,
+                     end_ns: int | None = None) -> Iterator[tuple[int, int, int, int, memoryview]]:
+        """``(channel_id, sequence, log_time, publish_time, data)`` of every sound message on
+        ``channel_ids`` (default: every known channel), merged across chunks in log-time order."""
+        if channel_ids is None:
+            channel_ids = set(self._scan.channels)
+        low = start_ns if start_ns is not None else 0
+        high = end_ns if end_ns is not None else 1 << 64
         sources: list[tuple[int, int, salvage.ChunkInfo | salvage.LooseMessage]] = []
         for chunk in self._scan.chunks:
             if chunk.end_ns < low or chunk.start_ns >= high or chunk.offset in self._bad:
@@ -338,39 +377,51 @@ class McapBag(Bag):
             if loose.channel_id in channel_ids and low <= loose.log_time < high:
                 sources.append((loose.log_time, loose.offset, loose))
         sources.sort(key=lambda source: (source[0], source[1]))
-        heap: list[tuple[int, int, int, memoryview]] = []
+        heap: list[tuple[int, int, memoryview]] = []
         order = itertools.count()
         index = 0
         while index < len(sources) or heap:
             while index < len(sources) and (not heap or sources[index][0] <= heap[0][0]):
-                for channel_id, log_time, data in self._source_records(sources[index][2], channel_ids):
+                for log_time, body in self._source_messages(sources[index][2], channel_ids):
                     if low <= log_time < high:
-                        heapq.heappush(heap, (log_time, next(order), channel_id, data))
+                        heapq.heappush(heap, (log_time, next(order), body))
                 index += 1
             if heap:
-                log_time, _, channel_id, data = heapq.heappop(heap)
-                yield channel_id, log_time, data
+                body = heapq.heappop(heap)[2]
+                yield (*salvage.message_header(body), salvage.message_data(body))
 
-    def _source_records(self, source: salvage.ChunkInfo | salvage.LooseMessage,
-                        channel_ids: set[int]) -> Iterator[tuple[int, int, memoryview]]:
+    def _source_messages(self, source: salvage.ChunkInfo | salvage.LooseMessage,
+                         channel_ids: set[int]) -> Iterator[tuple[int, memoryview]]:
+        """``(log_time, message record body)`` of the messages on ``channel_ids`` in one chunk or record."""
         if isinstance(source, salvage.LooseMessage):
             self._stream.seek(source.offset + 9)
-            body = memoryview(self._stream.read(source.length))
-            yield source.channel_id, source.log_time, salvage.message_data(body)
+            yield source.log_time, memoryview(self._stream.read(source.length))
             return
         data = self.chunk_data(source)
         if data is None:
             return
         try:
-            records = [(opcode, body) for opcode, body in salvage.chunk_records(data)
-                       if opcode == salvage.OP_MESSAGE]
+            bodies = [body for opcode, body in salvage.chunk_records(data) if opcode == salvage.OP_MESSAGE]
         except salvage.ChunkDamaged as exc:
             self._bad[source.offset] = (source.end - source.offset, str(exc))
             return
-        for _, body in records:
+        for body in bodies:
             channel_id, _, log_time, _ = salvage.message_header(body)
             if channel_id in channel_ids:
-                yield channel_id, log_time, salvage.message_data(body)
+                yield log_time, body
+
+
+def _parse_schema(schema: salvage.SchemaInfo) -> Typesdict | str:
+    """The types a ``ros2msg``/``ros2idl`` schema defines, or why it does not parse."""
+    try:
+        text = schema.data.decode("utf-8")
+        if schema.encoding == "ros2msg":
+            return get_types_from_msg(text, schema.name)
+        if schema.encoding in ("ros2idl", "omgidl"):
+            return get_types_from_idl(text)
+    except (UnicodeDecodeError, TypesysError) as exc:
+        return f"the definition of {schema.name} does not parse: {_first_line(exc)}"
+    return f"schema encoding {schema.encoding!r} is not ros2msg or ros2idl"
 
 
 def _cdr_decoder(store: Typestore, typename: str) -> Decoder:
@@ -393,6 +444,12 @@ class RosbagsBag(Bag):
         connections = self._reader.connections
         self._decoders = {connection.id: self._make_decoder(connection.msgtype) for connection in connections}
         super().__init__(path, {c.topic: c.msgtype for c in connections}, topic_map)
+
+    @property
+    def time_span(self) -> tuple[int, int] | None:
+        if not self._reader.message_count:
+            return None
+        return self._reader.start_time, self._reader.end_time - 1
 
     @property
     def message_counts(self) -> dict[str, int]:

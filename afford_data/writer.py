@@ -94,7 +94,8 @@ class RecordingWriter:
         self._flush_interval_ns = flush_interval_ns
         self._fsync = fsync
         self._stream: BinaryIO = open(self.part_path, "wb")  # noqa: SIM115 (closed by close/abort)
-        self._mcap = Writer(self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression])
+        self._mcap = Writer(self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression],
+                            enable_crcs=True, enable_data_crcs=True)
         self._mcap.start(profile="ros2", library=f"afford-data/{__version__}; {LIBRARY_IDENTIFIER}")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, tuple[int, str]] = {}

@@ -338,24 +338,35 @@ def read_split(path: PathLike) -> Split:
 def split_problems(split: Split, table: FeatureTable | None = None) -> list[str]:
     """What is wrong with ``split``: overlapping or empty folds, and, given ``table``, a changed table
     hash or sample_ids the table lacks. Empty when sound."""
-    problems = []
-    for fold in split.folds:
-        overlap = set(fold.train) & set(fold.test)
-        if overlap:
-            problems.append(f"fold {fold.name}: {len(overlap)} sample_ids in both train and test")
-        if not fold.test or not fold.train:
-            problems.append(f"fold {fold.name}: empty {'test' if not fold.test else 'train'} set")
-    if not split.folds:
-        problems.append("no folds")
+    problems = fold_problems(split)
     if table is None:
         return problems
     if table.sha256 != split.table_sha256:
         problems.append(f"table sha256 mismatch: split expects {split.table_sha256}, table has {table.sha256}")
-    known = set(table.sample_ids)
-    missing = sorted({sid for fold in split.folds for sid in (*fold.train, *fold.test)} - known)
+    missing = missing_sample_ids(split, table)
     if missing:
         problems.append(f"{len(missing)} sample_ids not in the table, first {missing[0]!r}")
     return problems
+
+
+def fold_problems(split: Split) -> list[str]:
+    """Folds that are empty on one side, repeat a sample_id, or share sample_ids between train and test."""
+    problems = [] if split.folds else ["no folds"]
+    for fold in split.folds:
+        if not fold.train or not fold.test:
+            problems.append(f"fold {fold.name}: empty {'test' if not fold.test else 'train'} set")
+        if len(set(fold.train)) != len(fold.train) or len(set(fold.test)) != len(fold.test):
+            problems.append(f"fold {fold.name}: repeated sample_ids")
+        overlap = set(fold.train) & set(fold.test)
+        if overlap:
+            problems.append(f"fold {fold.name}: {len(overlap)} sample_ids in both train and test")
+    return problems
+
+
+def missing_sample_ids(split: Split, table: FeatureTable) -> list[str]:
+    """The sample_ids ``split`` names that ``table`` lacks, sorted."""
+    named = {sid for fold in split.folds for sid in (*fold.train, *fold.test)}
+    return sorted(named - set(table.sample_ids))
 
 
 def load_split(path: PathLike, table: FeatureTable | PathLike) -> Split:

@@ -118,6 +118,16 @@ class FeatureTable:
         return matrix if sample_ids is None else matrix[self.rows(sample_ids)]
 
 
+def class_balance(table: FeatureTable) -> dict[str, dict[str, int]]:
+    """Counts of each value of each label column (nulls under ``"null"``), values sorted."""
+    balance = {}
+    for label in table.labels:
+        counts = pc.value_counts(table.table.column(label)).to_pylist()
+        pairs = (("null" if c["values"] is None else str(c["values"]), c["counts"]) for c in counts)
+        balance[label] = dict(sorted(pairs))
+    return balance
+
+
 def write_table(
     rows: list[dict[str, Any]] | pa.Table,
     path: PathLike,

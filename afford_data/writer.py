@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import signal
+import struct
 import threading
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
@@ -135,7 +136,10 @@ class RecordingWriter:
             channel_id = self._channel(topic, typename)
             # serialize_cdr returns a memoryview over one fresh buffer; mcap copies it into the chunk, so
             # there is no second copy (messages.serialize would add one via bytes()).
-            data = messages.typestore().serialize_cdr(message, typename)
+            try:
+                data = messages.typestore().serialize_cdr(message, typename)
+            except (struct.error, AttributeError, TypeError, ValueError, KeyError) as exc:
+                raise ValueError(f"cannot serialise {typename} for {topic}: {exc}") from None
             self._mcap.add_message(channel_id, log_time_ns, data,
                                    publish_time_ns if publish_time_ns is not None else log_time_ns)
             if self._unflushed_since is None:
@@ -165,8 +169,8 @@ class RecordingWriter:
 
     def abort(self) -> Path:
         """Finish the file soundly but leave it at :attr:`part_path` (idempotent); returns that path."""
-        with self._critical():
-            if not self._closed:
+        if not self._closed:
+            with self._critical():
                 self._finish()
         return self.part_path
 

@@ -1,0 +1,99 @@
+"""Shared builders for the I/O tests: a small trial's worth of contract messages, written for real."""
+
+from __future__ import annotations
+
+import zlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.data_stream import ReadDataStream
+from mcap.reader import make_reader
+from mcap.records import Chunk
+from mcap.stream_reader import breakup_chunk
+
+from afford_data import messages as m
+from afford_data.reader import open_bag
+from afford_data.writer import RecordingWriter
+
+T0 = 1_700_000_000_000_000_000
+FRAME_NS = 33_333_333
+COLOR = "/camera/color/image_raw"
+DEPTH = "/camera/depth/image_raw"
+
+
+def trial_messages(frames: int = 30, height: int = 12, width: int = 16, seed: int = 0) -> list[tuple[str, int, Any]]:
+    """``(topic, log_time, message)`` of a small trial: tf_static, trial events, RGB-D frames, camera info,
+    joint states and an end-effector pose, in write order."""
+    rng = np.random.default_rng(seed)
+    items: list[tuple[str, int, Any]] = [
+        ("/tf_static", T0, m.tf_message([m.transform_stamped(T0, "world", "camera_color_optical",
+                                                              (0.5, 0.0, 1.0), (1.0, 0.0, 0.0, 0.0))])),
+        ("/afford/trial", T0, m.trial_event(T0, protocol="ridge2009", session="s", trial_index=0,
+                                            phase="trial_start", object_id="ball", action="push", seed=7)),
+    ]
+    for i in range(frames):
+        t = T0 + (i + 1) * FRAME_NS
+        rgb = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
+        depth = rng.integers(300, 2000, (height, width), dtype=np.uint16)
+        items += [
+            (COLOR, t, m.image_from_array(rgb, "rgb8", t, "camera_color_optical")),
+            (DEPTH, t, m.image_from_array(depth, "16UC1", t, "camera_color_optical")),
+            ("/camera/color/camera_info", t, m.camera_info(t, "camera_color_optical", width, height,
+                                                           20.0, 20.0, width / 2, height / 2)),
+            ("/joint_states", t, m.joint_state(t, ["j1", "j2"], rng.normal(size=2), rng.normal(size=2))),
+            ("/arm/ee_pose", t, m.pose_stamped(t, "world", rng.normal(size=3), (1.0, 0.0, 0.0, 0.0))),
+        ]
+    end = T0 + (frames + 1) * FRAME_NS
+    items.append(("/afford/trial", end, m.trial_event(end, protocol="ridge2009", session="s", trial_index=0,
+                                                       phase="trial_end")))
+    return items
+
+
+def write_recording(path: Path, items: list[tuple[str, int, Any]], **options: Any) -> Path:
+    """Write ``items`` with :class:`RecordingWriter` and return the finished path."""
+    with RecordingWriter(path, **options) as writer:
+        for topic, t, message in items:
+            writer.write(topic, message, t)
+    return path
+
+
+def read_all(path: Path, **options: Any) -> list[tuple[str, int, bytes]]:
+    """Every message of a bag as ``(topic, log_time, CDR bytes)`` (CDR re-serialised for comparison)."""
+    with open_bag(path, **options) as bag:
+        return [(topic, t, m.serialize(message)) for topic, t, message in bag.messages()]
+
+
+def as_written(items: list[tuple[str, int, Any]]) -> list[tuple[str, int, bytes]]:
+    """``items`` as :func:`read_all` returns them: in log-time order (stable), CDR bytes."""
+    return sorted(((topic, t, m.serialize(message)) for topic, t, message in items), key=lambda item: item[1])
+
+
+def chunk_messages(path: Path) -> list[tuple[int, int, list[tuple[str, int, bytes]]]]:
+    """``(chunk start, chunk end offset, [(topic, log_time, data)])`` per chunk, read with the ``mcap``
+    package alone (the oracle the salvage tests compare against)."""
+    with open(path, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+        assert summary is not None
+        topics = {cid: channel.topic for cid, channel in summary.channels.items()}
+        result = []
+        for index in sorted(summary.chunk_indexes, key=lambda i: i.chunk_start_offset):
+            stream.seek(index.chunk_start_offset + 9)
+            chunk = Chunk.read(ReadDataStream(stream))
+            records = breakup_chunk(chunk, validate_crc=True)
+            result.append((index.chunk_start_offset, index.chunk_start_offset + index.chunk_length,
+                           [(topics[r.channel_id], r.log_time, r.data) for r in records
+                            if type(r).__name__ == "Message"]))
+        return result
+
+
+def flip_bit(path: Path, offset: int, bit: int = 0) -> None:
+    """Flip one bit of the file at ``path`` in place."""
+    data = bytearray(path.read_bytes())
+    data[offset] ^= 1 << bit
+    path.write_bytes(bytes(data))
+
+
+def crc(data: bytes) -> int:
+    """CRC32 as MCAP uses it."""
+    return zlib.crc32(data)

@@ -55,7 +55,7 @@ def crop_tool_end(mask: np.ndarray, tooltip_px: Sequence[float], hand_px: Sequen
     axis = hand - tip
     rows, cols = np.mgrid[: image.shape[0], : image.shape[1]]
     along = ((cols - tip[0]) * axis[0] + (rows - tip[1]) * axis[1]) / float(axis @ axis)
-    kept = image & (along <= keep_fraction)
+    kept = image & (along <= keep_fraction + 1e-9)  # a cut exactly on a pixel row keeps it
     if not kept.any():
         raise ValueError("no foreground between the tooltip and the cut")
     r, c = np.nonzero(kept)

@@ -127,7 +127,7 @@ def data_card(table: FeatureTable, version: str, split_hashes: Mapping[str, str]
     descriptions = schema.descriptions if schema else {}
     lines = [
         f"# {protocol.id} {version}", "",
-        f"{protocol.summary}. Paper: `{protocol.paper}`.", "",
+        f"{protocol.summary[:1].upper()}{protocol.summary[1:]}. Paper: `{protocol.paper}`.", "",
         f"{len(table)} rows, one per trial; {table.table.num_columns} columns.", "",
         "## Files", "", "| file | sha256 |", "|---|---|", f"| `{TABLE_FILE}` | `{table.sha256}` |",
     ]
@@ -150,11 +150,13 @@ def data_card(table: FeatureTable, version: str, split_hashes: Mapping[str, str]
               "|---|---|---|---|---|---|---|"]
     for split in splits:
         params = json.dumps(split.params, sort_keys=True, ensure_ascii=False)
-        lines.append(f"| `{split.name}` | {split.generator} | `{params}` | {split.seed} | {len(split.folds)} | "
+        seed = "–" if split.seed is None else split.seed
+        lines.append(f"| `{split.name}` | {split.generator} | `{params}` | {seed} | {len(split.folds)} | "
                      f"{_span(len(f.train) for f in split.folds)} | {_span(len(f.test) for f in split.folds)} |")
     lines += ["", "## Provenance", "", "```json", json.dumps(table.provenance, indent=2, sort_keys=True,
                                                            ensure_ascii=False), "```"]
     commands = card_extra.get("commands", [])
+    commands = [commands] if isinstance(commands, str) else list(commands)
     if commands:
         lines += ["", "## Producing commands", "", "```sh", *commands, "```"]
     notes = {key: value for key, value in card_extra.items() if key != "commands"}

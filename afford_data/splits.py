@@ -316,11 +316,15 @@ def save_split(split: Split, path: PathLike) -> str:
 
 
 def manifest_bytes(split: Split) -> bytes:
-    """The manifest's exact bytes: manifest key order, nested objects sorted, UTF-8, final newline."""
+    """The manifest's exact bytes: one key per line in manifest order, one fold per line, nested objects
+    sorted by key, UTF-8, final newline."""
     data = split.to_dict()
     data["params"] = _sorted(data["params"])
     data["provenance"] = _sorted(data["provenance"])
-    return (json.dumps(data, indent=1, ensure_ascii=False, allow_nan=False) + "\n").encode()
+    folds = ",\n".join(f"  {_json(fold)}" for fold in data.pop("folds"))
+    entries = [f" {_json(key)}: {_json(value)}" for key, value in data.items()]
+    entries.insert(_KEYS.index("folds"), f' "folds": [\n{folds}\n ]' if folds else ' "folds": []')
+    return ("{\n" + ",\n".join(entries) + "\n}\n").encode()
 
 
 def read_split(path: PathLike) -> Split:
@@ -353,20 +357,21 @@ def fold_problems(split: Split) -> list[str]:
     """Folds that are empty on one side, repeat a sample_id, or share sample_ids between train and test."""
     problems = [] if split.folds else ["no folds"]
     for fold in split.folds:
-        if not fold.train or not fold.test:
-            problems.append(f"fold {fold.name}: empty {'test' if not fold.test else 'train'} set")
-        if len(set(fold.train)) != len(fold.train) or len(set(fold.test)) != len(fold.test):
+        train, test = set(fold.train), set(fold.test)
+        if not train or not test:
+            problems.append(f"fold {fold.name}: empty {'test' if not test else 'train'} set")
+        if len(train) != len(fold.train) or len(test) != len(fold.test):
             problems.append(f"fold {fold.name}: repeated sample_ids")
-        overlap = set(fold.train) & set(fold.test)
-        if overlap:
-            problems.append(f"fold {fold.name}: {len(overlap)} sample_ids in both train and test")
+        if not train.isdisjoint(test):
+            problems.append(f"fold {fold.name}: {len(train & test)} sample_ids in both train and test")
     return problems
 
 
 def missing_sample_ids(split: Split, table: FeatureTable) -> list[str]:
     """The sample_ids ``split`` names that ``table`` lacks, sorted."""
-    named = {sid for fold in split.folds for sid in (*fold.train, *fold.test)}
-    return sorted(named - set(table.sample_ids))
+    known = set(table.sample_ids)
+    lacking = [f for f in split.folds if not (known.issuperset(f.train) and known.issuperset(f.test))]
+    return sorted({sid for fold in lacking for sid in (*fold.train, *fold.test)} - known)
 
 
 def load_split(path: PathLike, table: FeatureTable | PathLike) -> Split:
@@ -413,6 +418,10 @@ def _train_count(size: int | float, n: int) -> int:
     if not 0 < count < n:
         raise ValueError(f"train size {size} gives {count} training rows of {n}; need 1 to {n - 1}")
     return count
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value, ensure_ascii=False, allow_nan=False)
 
 
 def _sorted(value: Any) -> Any:

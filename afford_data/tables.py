@@ -49,6 +49,7 @@ class FeatureTable:
     schema_meta: dict[str, Any]
     sha256: str
     path: Path | None = field(default=None, compare=False)
+    _arrays: dict[tuple[str, str], np.ndarray] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __len__(self) -> int:
         return self.table.num_rows
@@ -104,18 +105,25 @@ class FeatureTable:
         """One column as a numpy array (strings as an object array), optionally for ``sample_ids`` only."""
         if name not in self.table.column_names:
             raise ValueError(f"no column {name!r} in the table; columns: {', '.join(self.table.column_names)}")
-        values = self.table.column(name).to_numpy()
-        return values if sample_ids is None else values[self.rows(sample_ids)]
+        key = ("column", name)
+        if key not in self._arrays:
+            self._arrays[key] = self.table.column(name).to_numpy()
+        values = self._arrays[key]
+        return values.copy() if sample_ids is None else values[self.rows(sample_ids)]
 
     def view(self, name: str, sample_ids: Sequence[str] | None = None) -> np.ndarray:
         """Feature view ``name`` as a float64 array (n, d); nulls are NaN; rows follow ``sample_ids``."""
         if name not in self.views:
             raise ValueError(f"no view {name!r} in the table; views: {', '.join(self.views) or 'none'}")
-        columns = self.views[name]
-        matrix = np.empty((self.table.num_rows, len(columns)), dtype=np.float64)
-        for j, column in enumerate(columns):
-            matrix[:, j] = self.table.column(column).to_numpy()
-        return matrix if sample_ids is None else matrix[self.rows(sample_ids)]
+        key = ("view", name)
+        if key not in self._arrays:
+            columns = self.views[name]
+            matrix = np.empty((self.table.num_rows, len(columns)), dtype=np.float64)
+            for j, column in enumerate(columns):
+                matrix[:, j] = self.table.column(column).to_numpy()
+            self._arrays[key] = matrix
+        matrix = self._arrays[key]
+        return matrix.copy() if sample_ids is None else matrix[self.rows(sample_ids)]
 
 
 def class_balance(table: FeatureTable) -> dict[str, dict[str, int]]:

@@ -57,7 +57,7 @@ def test_publish_writes_the_layout_and_load_gives_table_and_split(published: tup
 def test_data_card_lists_hashes_units_balance_provenance_and_commands(published: tuple[Path, Path]) -> None:
     table_path, directory = published
     card = (directory / "DATACARD.md").read_text()
-    assert card.startswith("# ridge2009 v1\n")
+    assert card.startswith("# ridge2009 v1\n\nArm pushes 8 household objects;")
     assert f"| `features.parquet` | `{sha256_file(table_path)}` |" in card
     assert f"| `splits/kfold4x2.json` | `{sha256_file(directory / 'splits/kfold4x2.json')}` |" in card
     assert "| `effect_mean_velocity_x` | view `effect` | double | m/s |" in card
@@ -66,7 +66,7 @@ def test_data_card_lists_hashes_units_balance_provenance_and_commands(published:
     assert '"converter": "ridge2009"' in card
     assert "```sh\n" + "\n".join(COMMANDS) + "\n```" in card
     assert "- **seed**: 0" in card
-    logo = '| `leave-one-object-out` | leave_one_group_out | `{"group_column": "object"}` | None | 4 | 24 | 8 |'
+    logo = '| `leave-one-object-out` | leave_one_group_out | `{"group_column": "object"}` | – | 4 | 24 | 8 |'
     assert logo in card
 
 

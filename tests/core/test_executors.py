@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import time
 
 import pytest
 
@@ -56,3 +58,22 @@ def test_bad_arguments_are_refused() -> None:
         make_executor("dask")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="address is only meaningful"):
         make_executor("local", address="auto")
+
+
+def test_keyboard_interrupt_stops_running_tasks_and_cancels_the_rest() -> None:
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        with make_executor("local", workers=2) as executor:
+            list(executor.imap_unordered(json.loads, ITEMS))  # workers up before the clock starts
+            start = time.monotonic()
+            signal.setitimer(signal.ITIMER_REAL, 0.5)
+            with pytest.raises(KeyboardInterrupt):
+                list(executor.imap_unordered(time.sleep, [30] * 6))
+            assert time.monotonic() - start < 10
+            assert outcomes(list(executor.imap_unordered(json.loads, ITEMS))) == EXPECTED
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)

@@ -87,6 +87,9 @@ def test_view_and_column_select_rows_in_the_given_order(tmp_path: Path) -> None:
     ids = [table.sample_ids[5], table.sample_ids[2]]
     np.testing.assert_array_equal(table.view("effect", ids), table.view("effect")[[5, 2]])
     assert list(table.column("object", ids)) == [table.column("object")[5], table.column("object")[2]]
+    table.view("effect")[:] = 0.0
+    table.column("object")[:] = "changed"
+    assert (table.view("effect") != 0.0).all() and "changed" not in set(table.column("object"))
     with pytest.raises(ValueError, match="1 sample_ids not in the table"):
         table.view("effect", ["nope"])
     with pytest.raises(ValueError, match="no view 'shape'"):

@@ -71,4 +71,50 @@ RIDGE2009 = TableSchema(
     },
 )
 
-SCHEMAS: dict[str, TableSchema] = {schema.protocol: schema for schema in (RIDGE2009,)}
+_MAR2015_SIDES = ("left", "right", "below", "over")  # x ≤ cx, x > cx, y ≤ cy, y > cy (image rows grow down)
+_MAR2015_OFFSETS = tuple(f"offset_{'m' if cm < 0 else 'p' if cm > 0 else ''}{abs(cm)}" for cm in range(-5, 6))
+
+MAR2015 = TableSchema(
+    protocol="mar2015",
+    factors={"tool": pa.string(), "pose": pa.string(), "tool_pose": pa.string(), "seed": pa.uint64()},
+    labels={},  # self-supervised: the affordance categories are discovered from the effects
+    views={
+        # Section II-B / spec §6.3: 75 contour features of the oriented, cropped tool blob, in this order.
+        "tool": (
+            *(f"defect_depth_{i}" for i in range(5)),
+            *(f"defect_direction_hist_{i}" for i in range(8)),
+            *(f"skeleton_joints_{side}" for side in _MAR2015_SIDES),
+            *(f"skeleton_ends_{side}" for side in _MAR2015_SIDES),
+            "nu02", "nu20", "nu11",
+            "area", "perimeter", "compactness", "length", "width", "aspect_ratio", "extent_right",
+            "extent_left", "elongation", "rectangularity", "hull_area", "solidity", "bending_energy",
+            *(f"angle_hist_{i}" for i in range(8)),
+            *(name for p in range(15) for name in (f"fourier_{p}", f"wavelet_{p}")),
+        ),
+        # Section II-C: the cube's planar displacement after a pull from each lateral approach offset,
+        # −5 … +5 cm in 1 cm steps (one row = one affordance vector of 11 pulls).
+        "effect": _MAR2015_OFFSETS,
+    },
+    units={
+        **{f"tool_defect_depth_{i}": "px" for i in range(5)},
+        **{f"tool_{name}": "px" for name in ("perimeter", "length", "width", "extent_right", "extent_left")},
+        "tool_area": "px²", "tool_hull_area": "px²", "tool_bending_energy": "deg²",
+        **{f"tool_{kind}_{p}": "px" for kind in ("fourier", "wavelet") for p in range(15)},
+        **{f"tool_{name}": "1" for name in (
+            *(f"defect_direction_hist_{i}" for i in range(8)), *(f"angle_hist_{i}" for i in range(8)),
+            *(f"skeleton_{kind}_{side}" for kind in ("joints", "ends") for side in _MAR2015_SIDES),
+            "nu02", "nu20", "nu11", "compactness", "aspect_ratio", "elongation", "rectangularity", "solidity",
+        )},
+        **{f"effect_{name}": "m" for name in _MAR2015_OFFSETS},
+    },
+    descriptions={
+        "tool": "tool name (its shape)",
+        "pose": "grasp orientation of the hand holding the tool: left, front or right",
+        "tool_pose": "tool and pose as `<tool>/<pose>`; the group of the prediction and leave-one-out splits",
+        "seed": "seed of the trial (randomised hand pose and cube position)",
+        **{f"effect_{name}": f"planar displacement of the cube after the pull approaching at {cm:+d} cm"
+           for name, cm in zip(_MAR2015_OFFSETS, range(-5, 6), strict=True)},
+    },
+)
+
+SCHEMAS: dict[str, TableSchema] = {schema.protocol: schema for schema in (RIDGE2009, MAR2015)}

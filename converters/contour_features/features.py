@@ -13,25 +13,17 @@ from typing import Literal
 import cv2
 import numpy as np
 
+from afford_data.schemas import MAR2015
 from converters.contour_features import signatures
 from converters.contour_features.orientation import tool_end_mask
 from converters.contour_features.segmentation import segment_tool
 from converters.contour_features.thinning import branch_counts, zhang_suen
 
-_SIDES = ("left", "right", "below", "over")  # x ≤ cx, x > cx, y ≤ cy, y > cy (the original's names)
-
-FEATURE_NAMES: tuple[str, ...] = (
-    *(f"defect_depth_{i}" for i in range(5)),
-    *(f"defect_direction_hist_{i}" for i in range(8)),
-    *(f"skeleton_joints_{side}" for side in _SIDES),
-    *(f"skeleton_ends_{side}" for side in _SIDES),
-    "nu02", "nu20", "nu11",
-    "area", "perimeter", "compactness", "length", "width", "aspect_ratio", "extent_right", "extent_left",
-    "elongation", "rectangularity", "hull_area", "solidity", "bending_energy",
-    *(f"angle_hist_{i}" for i in range(8)),
-    *(name for p in range(15) for name in (f"fourier_{p}", f"wavelet_{p}")),
-)
-"""Names of the 75 features, in extraction order (``fourier_p``/``wavelet_p`` interleaved)."""
+FEATURE_NAMES: tuple[str, ...] = MAR2015.views["tool"]
+"""Names of the 75 features in extraction order, as the mar2015 table schema declares them:
+convexity defects (0–12), skeleton joints and ends left/right/below/over the mass centre (13–20; "below"
+is y ≤ cy in image rows, the original's naming), nu02/nu20/nu11 (21–23), shape descriptors (24–36),
+angle-signature histogram (37–44), then ``fourier_p``/``wavelet_p`` interleaved (45–74)."""
 
 
 @dataclass(frozen=True)

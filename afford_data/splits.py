@@ -152,10 +152,10 @@ class Samples:
 
     @classmethod
     def of(cls, table: FeatureTable | Samples) -> Samples:
-        """``table`` as Samples (its factor and label columns)."""
+        """``table`` as Samples (its session, trial_index, factor and label columns)."""
         if isinstance(table, Samples):
             return table
-        names = [*table.factors, *table.labels]
+        names = ["session", "trial_index", *table.factors, *table.labels]
         return cls(table.sample_ids, {name: table.column(name) for name in names}, table.sha256, table.protocol)
 
     def column(self, name: str) -> np.ndarray:

@@ -272,3 +272,10 @@ def test_constant_and_nan_columns_do_not_divide_by_zero() -> None:
         NormalisationStats.fit(X, method="minmax")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"X must have shape \(n, 3\)"):
         NormalisationStats.fit(X).transform(X[:, :2])
+
+
+def test_generators_name_bad_columns(table: FeatureTable) -> None:
+    with pytest.raises(ValueError, match="at least 2 values of 'session'"):
+        leave_one_group_out(table, "session")
+    with pytest.raises(ValueError, match="no column 'colour' to split by; columns: session, trial_index, object"):
+        repeated_kfold(table, 2, 1, seed=0, stratify_column="colour")

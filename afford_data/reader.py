@@ -292,11 +292,13 @@ class McapBag(Bag):
             data = self.chunk_data(chunk)
             if data is None:
                 continue
+            times = []
             try:
                 for opcode, body in salvage.chunk_records(data):
                     if opcode == salvage.OP_MESSAGE:
-                        channel_id = struct.unpack_from("<H", body, 0)[0]
+                        channel_id, _, log_time, _ = salvage.message_header(body)
                         self._counts[channel_id] = self._counts.get(channel_id, 0) + 1
+                        times.append(log_time)
                     elif opcode == salvage.OP_SCHEMA:
                         schema = salvage.parse_schema(body)
                         self._scan.schemas.setdefault(schema.id, schema)
@@ -305,6 +307,9 @@ class McapBag(Bag):
                         self._scan.channels.setdefault(channel.id, channel)
             except (salvage.ChunkDamaged, ValueError, struct.error) as exc:
                 self._bad[chunk.offset] = (chunk.end - chunk.offset, str(exc))
+                continue
+            if times:  # the header's times are not CRC-protected; the messages' are
+                chunk.start_ns, chunk.end_ns = min(times), max(times)
         for message in self._scan.loose_messages:
             self._counts[message.channel_id] = self._counts.get(message.channel_id, 0) + 1
 
@@ -366,12 +371,13 @@ class McapBag(Bag):
             channel_ids = set(self._scan.channels)
         low = start_ns if start_ns is not None else 0
         high = end_ns if end_ns is not None else 1 << 64
+        known = set(self._scan.channels)
         sources: list[tuple[int, int, salvage.ChunkInfo | salvage.LooseMessage]] = []
         for chunk in self._scan.chunks:
             if chunk.end_ns < low or chunk.start_ns >= high or chunk.offset in self._bad:
                 continue
-            if chunk.channel_ids and not chunk.channel_ids & channel_ids:
-                continue
+            if chunk.channel_ids and chunk.channel_ids <= known and not chunk.channel_ids & channel_ids:
+                continue  # its message indexes (trusted only when they name known channels) exclude it
             sources.append((chunk.start_ns, chunk.offset, chunk))
         for loose in self._scan.loose_messages:
             if loose.channel_id in channel_ids and low <= loose.log_time < high:

@@ -161,9 +161,9 @@ def scan(path: str | Path) -> McapScan:
                 raise InputError(f"{path} is cut inside the MCAP magic ({size} bytes): nothing to read")
             raise InputError(f"{path} is not an MCAP file (wrong magic)")
         result = McapScan(path=path, size=size)
-        summary_chunks = _read_summary(stream, result)
+        chunk_times = _read_summary(stream, result)
         _walk(stream, result)
-        _add_summary_chunks(stream, result, summary_chunks)
+        _add_summary_chunks(stream, result, chunk_times)
         return result
 
 
@@ -240,29 +240,28 @@ def parse_metadata(body: memoryview) -> tuple[str, dict[str, str]]:
 # --- summary ---------------------------------------------------------------------------------------
 
 
-def _read_summary(stream: BinaryIO, result: McapScan) -> list[int]:
-    """Read the summary through the footer into ``result``; returns the chunk offsets it indexes."""
+def _read_summary(stream: BinaryIO, result: McapScan) -> dict[int, tuple[int, int]]:
+    """Read the summary through the footer into ``result``; returns ``{chunk offset: (start, end)}`` from
+    its chunk indexes (CRC-protected, unlike the chunk headers' own times)."""
     if result.size < len(MAGIC) * 2 + _FOOTER.size:
-        return []
+        return {}
     stream.seek(result.size - _FOOTER_SIZE)
     tail = stream.read(_FOOTER_SIZE)
     if tail[-len(MAGIC):] != MAGIC:
-        return []
+        return {}
     opcode, length, summary_start, _, summary_crc = _FOOTER.unpack_from(tail, 0)
     footer_offset = result.size - _FOOTER_SIZE
-    if opcode != OP_FOOTER or length != 20 or summary_start > footer_offset:
-        return []
-    if summary_start == 0:
-        return []
+    if opcode != OP_FOOTER or length != 20 or not 0 < summary_start <= footer_offset:
+        return {}
     stream.seek(summary_start)
     summary = stream.read(footer_offset - summary_start)
     if summary_crc and zlib.crc32(tail[:_FOOTER.size - 4], zlib.crc32(summary)) != summary_crc:
         result.damage.append(Damage(summary_start, len(summary), "summary CRC mismatch"))
-        return []
+        return {}
     schemas: dict[int, SchemaInfo] = {}
     channels: dict[int, ChannelInfo] = {}
     counts: dict[int, int] | None = None
-    chunk_offsets: list[int] = []
+    chunk_times: dict[int, tuple[int, int]] = {}
     try:
         for opcode, body in chunk_records(summary):
             if opcode == OP_SCHEMA:
@@ -272,17 +271,18 @@ def _read_summary(stream: BinaryIO, result: McapScan) -> list[int]:
                 channel = parse_channel(body)
                 channels[channel.id] = channel
             elif opcode == OP_CHUNK_INDEX:
-                chunk_offsets.append(struct.unpack_from("<Q", body, 16)[0])
+                start, end, offset = struct.unpack_from("<QQQ", body, 0)
+                chunk_times[offset] = (start, end)
             elif opcode == OP_STATISTICS:
                 counts = _statistics_counts(body)
     except (ChunkDamaged, ValueError, struct.error):
         result.damage.append(Damage(summary_start, len(summary), "summary records do not parse"))
-        return []
+        return {}
     result.schemas.update(schemas)
     result.channels.update(channels)
     result.summary_message_counts = counts
     result.summary_ok = True
-    return chunk_offsets
+    return chunk_times
 
 
 def _statistics_counts(body: memoryview) -> dict[int, int]:
@@ -292,16 +292,20 @@ def _statistics_counts(body: memoryview) -> dict[int, int]:
     return dict(entries)
 
 
-def _add_summary_chunks(stream: BinaryIO, result: McapScan, offsets: list[int]) -> None:
-    """Add the chunks the summary indexes that the walk did not reach (it lost sync before them)."""
+def _add_summary_chunks(stream: BinaryIO, result: McapScan, chunk_times: dict[int, tuple[int, int]]) -> None:
+    """Add the chunks the summary indexes that the walk did not reach (it lost sync before them), and take
+    every indexed chunk's time range from the summary."""
     known = {chunk.offset for chunk in result.chunks}
-    missing = [offset for offset in offsets if offset not in known]
+    missing = [offset for offset in chunk_times if offset not in known]
     for offset in missing:
         chunk = _chunk_at(stream, offset, result.size)
         if chunk is not None:
             result.chunks.append(chunk)
     if missing:
         result.chunks.sort(key=lambda chunk: chunk.offset)
+    for chunk in result.chunks:
+        if chunk.offset in chunk_times:
+            chunk.start_ns, chunk.end_ns = chunk_times[chunk.offset]
 
 
 # --- data section walk ----------------------------------------------------------------------------

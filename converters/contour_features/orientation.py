@@ -23,7 +23,7 @@ def normalise_orientation(mask: np.ndarray, tooltip_px: Sequence[float], hand_px
                           pad: int = 2) -> ToolView:
     """Rotate ``mask`` (bilinear, thresholded at 1/2) so that the hand-to-tooltip direction points up (−y).
 
-    The output canvas holds the whole rotated foreground with ``pad`` background pixels around it.
+    The output canvas is the rotated foreground pixel centres' bounding box plus ``pad`` pixels each side.
     """
     image, tip, hand = _inputs(mask, tooltip_px, hand_px)
     if not image.any():
@@ -33,10 +33,7 @@ def normalise_orientation(mask: np.ndarray, tooltip_px: Sequence[float], hand_px
     c, s = np.cos(angle), np.sin(angle)
     rotation = np.array([[c, -s], [s, c]])
     rows, cols = np.nonzero(image)
-    corners = np.array([[cols.min(), rows.min()], [cols.max(), rows.min()],
-                        [cols.min(), rows.max()], [cols.max(), rows.max()]], dtype=np.float64)
-    corners = np.vstack([corners - 0.5, corners + 0.5])
-    turned = (corners - hand) @ rotation.T
+    turned = (np.stack([cols, rows], axis=1) - hand) @ rotation.T
     low = np.floor(turned.min(axis=0)) - pad
     size = (np.ceil(turned.max(axis=0)) + pad - low + 1).astype(int)
     affine = np.hstack([rotation, (-rotation @ hand - low)[:, None]])

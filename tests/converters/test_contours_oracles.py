@@ -3,6 +3,8 @@ Zhang & Suen (1984), scikit-image, OpenCV, numpy.fft, PyWavelets, scipy.integrat
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import cv2
 import numpy as np
 import pytest
@@ -322,7 +324,7 @@ def _quad_coefficient(signal: np.ndarray, n: int, resolution: int) -> float:
     def integrand(x: float) -> float:
         return (np.interp(x, x_s, signal) - signal[0]) * resolution * np.interp(resolution * x - n, u, phi)
 
-    return sum(quad(integrand, a, b)[0] for a, b in zip(breaks[:-1], breaks[1:], strict=True))
+    return sum(quad(integrand, a, b)[0] for a, b in pairwise(breaks))
 
 
 @pytest.mark.parametrize("kind", ["smooth", "rough"])

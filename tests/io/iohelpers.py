@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import zlib
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +10,10 @@ from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Chunk
 from mcap.stream_reader import breakup_chunk
+from mcap.writer import Writer
+from rosbags.rosbag1 import Writer as Ros1Writer
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Ros2Writer
 
 from afford_data import messages as m
 from afford_data.reader import open_bag
@@ -94,6 +97,39 @@ def flip_bit(path: Path, offset: int, bit: int = 0) -> None:
     path.write_bytes(bytes(data))
 
 
-def crc(data: bytes) -> int:
-    """CRC32 as MCAP uses it."""
-    return zlib.crc32(data)
+
+
+def write_ros1(path: Path, items: list) -> Path:
+    store = m.typestore()
+    with Ros1Writer(path) as writer:
+        connections = {}
+        for topic, t, message in items:
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, message.__msgtype__, typestore=store)
+            writer.write(connections[topic], t, store.serialize_ros1(message, message.__msgtype__))
+    return path
+
+
+def write_ros2(path: Path, items: list) -> Path:
+    store = m.typestore()
+    with Ros2Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        connections = {}
+        for topic, t, message in items:
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, message.__msgtype__, typestore=store)
+            writer.write(connections[topic], t, store.serialize_cdr(message, message.__msgtype__))
+    return path
+
+
+def unknown_type_mcap(path: Path) -> Path:
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start("ros2", "test")
+        known = writer.register_schema("std_msgs/msg/Header", "ros2msg", m.msgdef("std_msgs/msg/Header").encode())
+        unknown = writer.register_schema("foo_msgs/msg/Bar", "", b"")
+        ok_channel = writer.register_channel("/ok", "cdr", known)
+        bad_channel = writer.register_channel("/bar", "cdr", unknown)
+        writer.add_message(ok_channel, T0, m.serialize(m.header(T0, "x")), T0)
+        writer.add_message(bad_channel, T0, b"\x00\x01\x00\x00", T0)
+        writer.finish()
+    return path

@@ -7,11 +7,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from iohelpers import COLOR, DEPTH, T0, as_written, read_all, trial_messages, write_recording
+from iohelpers import (
+    COLOR,
+    DEPTH,
+    T0,
+    as_written,
+    read_all,
+    trial_messages,
+    unknown_type_mcap,
+    write_recording,
+    write_ros1,
+    write_ros2,
+)
 from mcap.writer import Writer
 from rosbags.rosbag1 import Writer as Ros1Writer
-from rosbags.rosbag2 import StoragePlugin
-from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys import Stores, get_typestore
 
 from afford_data import messages as m
@@ -23,28 +32,6 @@ from afford_data.topicmap import TopicMap, load_topic_map
 @pytest.fixture(scope="module")
 def items() -> list:
     return trial_messages(frames=8)
-
-
-def write_ros1(path: Path, items: list) -> Path:
-    store = m.typestore()
-    with Ros1Writer(path) as writer:
-        connections = {}
-        for topic, t, message in items:
-            if topic not in connections:
-                connections[topic] = writer.add_connection(topic, message.__msgtype__, typestore=store)
-            writer.write(connections[topic], t, store.serialize_ros1(message, message.__msgtype__))
-    return path
-
-
-def write_ros2(path: Path, items: list) -> Path:
-    store = m.typestore()
-    with Ros2Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3) as writer:
-        connections = {}
-        for topic, t, message in items:
-            if topic not in connections:
-                connections[topic] = writer.add_connection(topic, message.__msgtype__, typestore=store)
-            writer.write(connections[topic], t, store.serialize_cdr(message, message.__msgtype__))
-    return path
 
 
 def test_ros1_db3_directory_and_mcap_give_the_same_messages(tmp_path: Path, items: list) -> None:
@@ -170,20 +157,6 @@ def test_topic_map_collision_and_missing_file(tmp_path: Path, items: list) -> No
         open_bag(path, topic_map=TopicMap({COLOR: DEPTH}))
     with pytest.raises(InputError, match="cannot read topic map"):
         open_bag(path, topic_map=tmp_path / "absent.yaml")
-
-
-def unknown_type_mcap(path: Path) -> Path:
-    with open(path, "wb") as stream:
-        writer = Writer(stream)
-        writer.start("ros2", "test")
-        known = writer.register_schema("std_msgs/msg/Header", "ros2msg", m.msgdef("std_msgs/msg/Header").encode())
-        unknown = writer.register_schema("foo_msgs/msg/Bar", "", b"")
-        ok_channel = writer.register_channel("/ok", "cdr", known)
-        bad_channel = writer.register_channel("/bar", "cdr", unknown)
-        writer.add_message(ok_channel, T0, m.serialize(m.header(T0, "x")), T0)
-        writer.add_message(bad_channel, T0, b"\x00\x01\x00\x00", T0)
-        writer.finish()
-    return path
 
 
 def test_unknown_message_type(tmp_path: Path) -> None:

@@ -1,0 +1,168 @@
+"""The stage every protocol shares: a SAPIEN scene with a wooden table, a floor and lighting, stepped at a
+fixed physics time step on one thread, and the simulated clock the recordings are stamped with.
+
+Frames: ``world`` has its origin on the floor under the workspace centre, z up; the ``table`` frame sits at
+the workspace centre on the table surface, x along the push direction (see docs/INTERNAL-API.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+import sapien
+
+from afford_data.errors import AffordError
+from afford_data.messages import NANOSECONDS
+
+EPOCH_NS = 1_700_000_000 * NANOSECONDS
+"""Log time of simulated time zero: a fixed epoch, so no stamp is ever 0 and reruns give equal stamps."""
+
+INSTALL_HINT = ("install Mesa's lavapipe Vulkan driver (Debian 13: `apt-get install mesa-vulkan-drivers`; "
+                "Debian 12: mesa-vulkan-drivers from bookworm-backports), or run `make setup`")
+
+
+class RenderUnavailable(AffordError):
+    """SAPIEN found no Vulkan device to render with."""
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """Table, floor and light layout; lengths in metres, positions in the table frame."""
+
+    timestep: float = 1.0 / 240.0
+    table_height: float = 0.74
+    table_size: tuple[float, float, float] = (1.40, 1.00, 0.04)
+    table_centre: tuple[float, float] = (0.15, 0.0)
+    table_friction: tuple[float, float] = (0.40, 0.35)
+    ambient: tuple[float, float, float] = (0.32, 0.32, 0.32)
+    sun_direction: tuple[float, float, float] = (0.35, 0.25, -1.0)
+    sun_colour: tuple[float, float, float] = (1.1, 1.05, 1.0)
+    shadows: bool = True
+
+
+def _render_system() -> sapien.render.RenderSystem:
+    try:
+        return sapien.render.RenderSystem()
+    except RuntimeError as error:
+        raise RenderUnavailable(f"SAPIEN cannot render ({error}): {INSTALL_HINT}") from None
+
+
+def check_renderer() -> None:
+    """Raise RenderUnavailable with install instructions when SAPIEN finds no Vulkan device."""
+    _render_system()
+
+
+@cache
+def wood_texture(width: int = 700, height: int = 500) -> np.ndarray:
+    """A laminate texture of planks along x with wavy grain, RGBA uint8 (always the same pixels)."""
+    rng = np.random.default_rng(2009)
+    v, u = np.mgrid[0:height, 0:width].astype(np.float64)
+    planks = 6
+    plank = np.minimum((v * planks / height).astype(int), planks - 1)
+    phase = rng.uniform(0, 2 * np.pi, planks)[plank]
+    tint = rng.uniform(-0.06, 0.06, planks)[plank]
+    wave = 2.5 * np.sin(u / width * 2 * np.pi * rng.uniform(1.5, 3.0) + phase)
+    grain = np.sin((v + wave + 0.3 * np.sin(u / 17.0 + phase)) * 2 * np.pi / 7.0 + phase)
+    fine = rng.normal(0.0, 0.03, (height, width))
+    light, dark = np.array([0.70, 0.52, 0.33]), np.array([0.52, 0.36, 0.21])
+    mix = np.clip(0.5 + 0.35 * grain + fine, 0, 1)[..., None]
+    rgb = light + (dark - light) * mix + tint[..., None]
+    seams = (np.abs(v * planks / height - np.round(v * planks / height)) * height / planks) < 1.0
+    rgb[seams] *= 0.6
+    rgba = np.concatenate([np.clip(rgb, 0, 1) * 255, np.full((height, width, 1), 255.0)], axis=-1)
+    return rgba.round().astype(np.uint8)
+
+
+class Stage:
+    """A scene with table, floor and lights; :meth:`step` advances physics and the simulated clock.
+
+    ``render=False`` builds physics only (no Vulkan needed); bodies must then be built without visuals.
+    Callables in :attr:`before_step` run before every physics step (e.g. rolling resistance, arm drives).
+    """
+
+    def __init__(self, spec: StageSpec = StageSpec(), *, render: bool = True) -> None:
+        # One CPU thread and enhanced determinism: the same inputs give the same trajectory, bit for bit.
+        sapien.physx.set_scene_config(cpu_workers=0, enable_enhanced_determinism=True)
+        systems: list[sapien.System] = [sapien.physx.PhysxCpuSystem()]
+        if render:
+            systems.append(_render_system())
+        self.spec = spec
+        self.render = render
+        self.scene = sapien.Scene(systems)
+        self.scene.set_timestep(spec.timestep)
+        self.steps = 0
+        self.before_step: list[Callable[[], None]] = []
+        self.table_pose = sapien.Pose([0.0, 0.0, spec.table_height])
+        self.table = self._build_table()
+        self.floor = self._build_floor()
+        if render:
+            self._light()
+
+    @property
+    def time_s(self) -> float:
+        """Simulated seconds since the stage was built."""
+        return self.steps * self.spec.timestep
+
+    @property
+    def time_ns(self) -> int:
+        """Log time of the current simulated instant: :data:`EPOCH_NS` plus simulated nanoseconds."""
+        return EPOCH_NS + round(self.steps * self.spec.timestep * NANOSECONDS)
+
+    def steps_for(self, seconds: float) -> int:
+        """Physics steps covering ``seconds`` (at least one)."""
+        return max(1, round(seconds / self.spec.timestep))
+
+    def step(self) -> None:
+        """Run the before-step hooks, advance physics one time step."""
+        for hook in self.before_step:
+            hook()
+        self.scene.step()
+        self.steps += 1
+
+    def to_world(self, position_table: tuple[float, float, float] | np.ndarray) -> np.ndarray:
+        """A table-frame position in world coordinates."""
+        return self.table_pose.p + np.asarray(position_table, dtype=np.float64)
+
+    def to_table(self, position_world: np.ndarray) -> np.ndarray:
+        """A world position in table-frame coordinates."""
+        return np.asarray(position_world, dtype=np.float64) - self.table_pose.p
+
+    def _build_table(self) -> sapien.Entity:
+        spec = self.spec
+        sx, sy, sz = spec.table_size
+        half = [sx / 2, sy / 2, sz / 2]
+        centre = sapien.Pose([spec.table_centre[0], spec.table_centre[1], -sz / 2])
+        builder = self.scene.create_actor_builder()
+        material = sapien.physx.PhysxMaterial(spec.table_friction[0], spec.table_friction[1], 0.1)
+        builder.add_box_collision(centre, half_size=half, material=material)
+        if self.render:
+            look = sapien.render.RenderMaterial(base_color=[1.0, 1.0, 1.0, 1.0], roughness=0.5, specular=0.3)
+            look.base_color_texture = sapien.render.RenderTexture2D(wood_texture(), "R8G8B8A8Unorm", srgb=True)
+            builder.add_box_visual(centre, half_size=half, material=look)
+            for x in (-1, 1):
+                for y in (-1, 1):
+                    leg = sapien.Pose([spec.table_centre[0] + x * (sx / 2 - 0.05),
+                                       spec.table_centre[1] + y * (sy / 2 - 0.05), -spec.table_height / 2])
+                    builder.add_box_visual(leg, half_size=[0.025, 0.025, spec.table_height / 2 - sz / 2],
+                                           material=[0.30, 0.22, 0.14])
+        builder.set_initial_pose(self.table_pose)
+        return builder.build_static(name="table")
+
+    def _build_floor(self) -> sapien.Entity:
+        builder = self.scene.create_actor_builder()
+        down = [0.7071067811865476, 0.0, -0.7071067811865476, 0.0]  # plane normal x → world z
+        builder.add_plane_collision(sapien.Pose(q=down))
+        if self.render:
+            builder.add_plane_visual(sapien.Pose(q=down), [1.0, 6.0, 6.0], material=[0.42, 0.42, 0.45])
+        return builder.build_static(name="floor")
+
+    def _light(self) -> None:
+        spec = self.spec
+        self.scene.set_ambient_light(list(spec.ambient))
+        self.scene.add_directional_light(list(spec.sun_direction), list(spec.sun_colour), shadow=spec.shadows,
+                                         position=list(np.add(self.table_pose.p, [0, 0, 1.5])), shadow_scale=1.5,
+                                         shadow_map_size=1024)
+        self.scene.add_point_light(list(np.add(self.table_pose.p, [0.2, 0.6, 1.2])), [0.6, 0.6, 0.6])

@@ -1,0 +1,6 @@
+"""Make the shared builders in ``iohelpers`` importable whichever import mode pytest runs in."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))

@@ -141,11 +141,11 @@ def describe(path: Path) -> dict[str, Any]:
     if kind == "table":
         from afford_data import table_checks
 
-        return {"kind": "table", **table_checks.describe_table(path)}
+        return table_checks.describe_table(path)
     if kind == "split":
         from afford_data import table_checks
 
-        return {"kind": "split", **table_checks.describe_split(path)}
+        return table_checks.describe_split(path)
     from afford_data import inspect
 
     return {"kind": "bag", **inspect.describe_bag(path)}

@@ -1,0 +1,1 @@
+"""Perception shared by the converters: segmentation, surface and shape features, tracking, appearance."""

@@ -1,0 +1,332 @@
+"""Streaming conversion of recordings and bags into one feature table, shared by every protocol.
+
+``run(spec, inputs, out, ...)`` finds the bags among the inputs (session directories, trial MCAP files,
+rosbag2 directories or files, ROS 1 bags), splits each into trials by the ``trial_start``/``trial_end``
+events on ``/afford/trial``, and converts the trials through an executor, one task per trial, so memory
+depends on one trial's data only. Converted rows are cached beside the table, keyed by the input file's
+sha256, the trial's position in it, the converter version, its parameters and the topic map, so a rerun
+converts only what is missing. A trial that cannot be converted is kept out of the table and listed,
+with its reason, in the table's metadata and in the returned :class:`ConversionSummary`.
+
+Exit semantics for the CLI: ``summary.exit_code`` is 0 when every trial converted (or failures were
+allowed), 1 when some failed. When no trial at all converts, :class:`ConversionFailed` (an AffordError,
+exit 2) is raised with one line, and no table is written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from afford_data import provenance
+from afford_data.errors import AffordError, InputError
+from afford_data.executors import make_executor
+from afford_data.reader import Bag, open_bag
+from afford_data.schemas import TableSchema
+from afford_data.tables import write_table
+from afford_data.topicmap import load_topic_map
+
+TRIAL_TOPIC = "/afford/trial"
+BAG_SUFFIXES = (".mcap", ".bag", ".db3")
+PART_SUFFIX = ".part"
+
+
+class ConversionFailed(AffordError):
+    """No trial of the inputs could be converted (exit 2, one line)."""
+
+
+class TrialError(Exception):
+    """A trial that cannot be converted; the message is the reason reported for it."""
+
+
+@dataclass(frozen=True)
+class TrialWindow:
+    """One trial inside a bag: its position, its log-time span, and the index its events carry."""
+
+    ordinal: int
+    start_ns: int | None
+    end_ns: int | None
+    trial_index: int | None = None
+    complete: bool = True
+
+
+@dataclass(frozen=True)
+class Converter:
+    """What a protocol plugs into the pipeline. ``convert_trial(bag, window)`` returns one row (a dict with
+    the schema's columns) or raises TrialError; it must be a module-level function. ``params`` describes
+    the converter's tuning (for the cache key and the provenance)."""
+
+    protocol: str
+    schema: TableSchema
+    version: str
+    params: dict[str, Any]
+    required_topics: tuple[str, ...]
+    convert_trial: Callable[[Bag, TrialWindow], dict[str, Any]]
+
+    def fingerprint(self) -> str:
+        """sha256 of the protocol, converter version and parameters."""
+        text = json.dumps([self.protocol, self.version, self.params], sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Failure:
+    """A trial (or a whole input) that was not converted, and why."""
+
+    source: str
+    reason: str
+
+
+@dataclass
+class ConversionSummary:
+    """What a conversion did. ``str()`` is the report the CLI prints."""
+
+    out: Path
+    converted: int = 0
+    cached: int = 0
+    failures: list[Failure] = field(default_factory=list)
+    seconds: float = 0.0
+    allow_failures: bool = False
+
+    @property
+    def ok(self) -> bool:
+        """True when every trial converted."""
+        return not self.failures
+
+    @property
+    def exit_code(self) -> int:
+        """0 when every trial converted or failures were allowed, else 1."""
+        return 0 if self.ok or self.allow_failures else 1
+
+    @property
+    def rows(self) -> int:
+        """Rows in the written table."""
+        return self.converted + self.cached
+
+    def __str__(self) -> str:
+        rate = self.converted / self.seconds if self.seconds > 0 else 0.0
+        lines = [f"wrote {self.rows} rows to {self.out} ({self.converted} converted at {rate:.2f} trials/s, "
+                 f"{self.cached} from cache); {len(self.failures)} failed"]
+        lines += [f"  failed: {failure.source}: {failure.reason}" for failure in self.failures]
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class _Input:
+    """One bag file, named for the report and for provenance relative to the argument it came from."""
+
+    path: Path
+    name: str
+
+
+@dataclass(frozen=True)
+class _Plan:
+    source: _Input
+    digest: str = ""
+    windows: tuple[TrialWindow, ...] = ()
+    error: str | None = None
+
+
+@dataclass(frozen=True)
+class _Task:
+    converter: Converter
+    source: _Input
+    window: TrialWindow
+    topic_map: str | None
+
+
+def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: Path | None = None,
+        workers: int = 1, executor: str = "local", address: str | None = None,
+        allow_failures: bool = False) -> ConversionSummary:
+    """Convert the trials of ``inputs`` into the table ``out`` (see the module docstring)."""
+    started = time.perf_counter()
+    out = Path(out)
+    map_text = _topic_map_text(topic_map)
+    found, failures = discover(inputs)
+    cache = RowCache(out, converter, map_text)
+    summary = ConversionSummary(out=out, allow_failures=allow_failures)
+    kept: dict[str, tuple[str, dict[str, Any]]] = {}
+    digests: dict[str, str] = {}
+    map_arg = str(topic_map) if topic_map is not None else None
+    with make_executor(executor, workers=workers, address=address) as pool:
+        plans = [outcome.value if outcome.ok else _Plan(found[outcome.index], error=outcome.error)
+                 for outcome in pool.imap_unordered(_plan_input, [(s, map_arg) for s in found])]
+        tasks: list[tuple[_Task, str]] = []
+        for plan in sorted(plans, key=lambda p: p.source.name):
+            if plan.error is not None:
+                failures.append(Failure(plan.source.name, plan.error))
+                continue
+            digests[plan.source.name] = plan.digest
+            for window in plan.windows:
+                label = _label(plan.source, window)
+                if not window.complete:
+                    failures.append(Failure(label, "the recording ends before the trial's trial_end event "
+                                                   "(truncated or unfinished)"))
+                    continue
+                key = cache.key(plan.digest, window)
+                if (row := cache.get(key)) is not None:
+                    summary.cached += _keep(kept, failures, label, row)
+                else:
+                    tasks.append((_Task(converter, plan.source, window, map_arg), key))
+        progress = tqdm(total=len(tasks), unit="trial", desc=f"convert {converter.protocol}", disable=None)
+        with progress:
+            for outcome in pool.imap_unordered(_convert_task, [task for task, _ in tasks]):
+                task, key = tasks[outcome.index]
+                label = _label(task.source, task.window)
+                progress.update()
+                if not outcome.ok or isinstance(outcome.value, str):
+                    failures.append(Failure(label, outcome.value if outcome.ok else str(outcome.error)))
+                    continue
+                cache.put(key, outcome.value)
+                summary.converted += _keep(kept, failures, label, outcome.value)
+    summary.failures = sorted(failures, key=lambda f: f.source)
+    if not kept:
+        first = summary.failures[0] if summary.failures else Failure("inputs", "no trials found")
+        raise ConversionFailed(f"no trial converted ({len(summary.failures)} failed); "
+                               f"{first.source}: {first.reason}")
+    meta = {"converter": {"protocol": converter.protocol, "version": converter.version,
+                          "params": converter.params},
+            "topic_map": map_text or None, "sources": dict(sorted(digests.items()))}
+    write_table([row for _, row in kept.values()], out, converter.schema, provenance=provenance.collect(meta),
+                extra_metadata={"failures": [{"source": f.source, "reason": f.reason} for f in summary.failures]})
+    summary.seconds = time.perf_counter() - started
+    return summary
+
+
+def discover(inputs: Iterable[Path]) -> tuple[list[_Input], list[Failure]]:
+    """The bags among ``inputs`` (sorted within each directory) and the unfinished ``*.part`` recordings.
+
+    A directory with ``metadata.yaml`` is one rosbag2 bag; any other directory is a session whose bag
+    files and rosbag2 subdirectories are taken. A path that does not exist, or a directory without any
+    recording, raises InputError.
+    """
+    found: list[_Input] = []
+    failures: list[Failure] = []
+    for given in inputs:
+        path = Path(given)
+        if not path.exists():
+            raise InputError(f"{path} does not exist")
+        if path.is_file() or (path / "metadata.yaml").is_file():
+            found.append(_Input(path, path.name))
+            continue
+        before = len(found) + len(failures)
+        for member in sorted(path.iterdir()):
+            name = f"{path.name}/{member.name}"
+            if (member.is_file() and member.suffix in BAG_SUFFIXES) or (member / "metadata.yaml").is_file():
+                found.append(_Input(member, name))
+            elif member.is_file() and member.name.endswith(PART_SUFFIX):
+                failures.append(Failure(name, "unfinished recording (a crash interrupted it); "
+                                              "salvage it with `afford recover`"))
+        if len(found) + len(failures) == before:
+            raise InputError(f"{path} holds no recordings or bags ({', '.join(BAG_SUFFIXES)} files or "
+                             "rosbag2 directories)")
+    return found, failures
+
+
+def trial_windows(bag: Bag) -> list[TrialWindow]:
+    """The trials of a bag from its ``/afford/trial`` events; the whole bag when it has none."""
+    if TRIAL_TOPIC not in bag.topics:
+        return [TrialWindow(0, None, None)]
+    windows: list[TrialWindow] = []
+    start: tuple[int, int] | None = None
+    for _, log_time, event in bag.messages([TRIAL_TOPIC]):
+        if event.phase == "trial_start":
+            if start is not None:
+                windows.append(TrialWindow(len(windows), start[0], log_time, start[1], complete=False))
+            start = (log_time, int(event.trial_index))
+        elif event.phase == "trial_end" and start is not None:
+            windows.append(TrialWindow(len(windows), start[0], log_time + 1, start[1]))
+            start = None
+    if start is not None:
+        windows.append(TrialWindow(len(windows), start[0], None, start[1], complete=False))
+    return windows or [TrialWindow(0, None, None)]
+
+
+class RowCache:
+    """Converted rows as JSON files in ``<table>.cache/`` beside the table (floats round-trip exactly)."""
+
+    def __init__(self, out: Path, converter: Converter, topic_map_text: str) -> None:
+        self.directory = out.parent / f"{out.name}.cache"
+        self._salt = f"{converter.fingerprint()}:{hashlib.sha256(topic_map_text.encode()).hexdigest()}"
+
+    def key(self, digest: str, window: TrialWindow) -> str:
+        """The cache key of one trial of a file."""
+        return hashlib.sha256(f"{self._salt}:{digest}:{window.ordinal}".encode()).hexdigest()
+
+    def get(self, key: str) -> dict[str, Any] | None:
+        """The cached row, or None (also for an unreadable entry, which is then converted again)."""
+        try:
+            return json.loads((self.directory / f"{key}.json").read_text(encoding="utf-8"))["row"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+
+    def put(self, key: str, row: dict[str, Any]) -> None:
+        """Store a row (atomically)."""
+        data = json.dumps({"row": row}, sort_keys=True).encode()
+        provenance.write_atomic(self.directory / f"{key}.json", data)
+
+
+def _topic_map_text(topic_map: Path | None) -> str:
+    if topic_map is None:
+        return ""
+    load_topic_map(topic_map)  # a bad map is one error line before any work starts
+    return Path(topic_map).read_text(encoding="utf-8")
+
+
+def _label(source: _Input, window: TrialWindow) -> str:
+    """How a trial is named in reports: the file, with the trial index when the file holds several."""
+    if window.ordinal == 0 and window.end_ns is None and window.trial_index is None:
+        return source.name
+    index = window.trial_index if window.trial_index is not None else window.ordinal
+    return f"{source.name}#trial{index}"
+
+
+def _keep(kept: dict[str, tuple[str, dict[str, Any]]], failures: list[Failure], label: str,
+          row: dict[str, Any]) -> int:
+    """Add ``row`` (1) unless its sample_id is taken: then the later trial fails as a duplicate (0)."""
+    sample_id = row["sample_id"]
+    if sample_id in kept:
+        failures.append(Failure(label, f"duplicate of {kept[sample_id][0]} (sample_id {sample_id})"))
+        return 0
+    kept[sample_id] = (label, row)
+    return 1
+
+
+def _plan_input(item: tuple[_Input, str | None]) -> _Plan:
+    """Executor task: hash one input and list its trials."""
+    source, topic_map = item
+    try:
+        digest = provenance.sha256_file(source.path) if source.path.is_file() else _directory_digest(source.path)
+        with open_bag(source.path, topic_map) as bag:
+            return _Plan(source, digest, tuple(trial_windows(bag)))
+    except (InputError, OSError) as error:
+        return _Plan(source, error=str(error))
+
+
+def _directory_digest(path: Path) -> str:
+    digest = hashlib.sha256()
+    for member in sorted(p for p in path.rglob("*") if p.is_file()):
+        digest.update(f"{member.relative_to(path)}:{provenance.sha256_file(member)}\n".encode())
+    return digest.hexdigest()
+
+
+def _convert_task(task: _Task) -> dict[str, Any] | str:
+    """Executor task: one trial's row, or the reason it could not be converted."""
+    converter = task.converter
+    try:
+        with open_bag(task.source.path, task.topic_map) as bag:
+            if missing := [t for t in converter.required_topics if t not in bag.topics]:
+                raise TrialError(f"missing required topic{'s' * (len(missing) > 1)} {', '.join(missing)} "
+                                 f"(has {', '.join(sorted(bag.topics)) or 'none'}; map other names with "
+                                 "--topic-map)")
+            row = converter.convert_trial(bag, task.window)
+    except (TrialError, InputError) as error:
+        return str(error)
+    return row

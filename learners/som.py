@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Iterator
 from typing import Any, Literal
 
 import numpy as np
@@ -71,6 +72,22 @@ def neighbourhood_weights(kind: Neighbourhood, squared_distances: np.ndarray, ra
     if kind == "ep":
         return (1.0 - u) * (u <= 1.0)
     raise ValueError(f"neighbourhood must be one of {_NEIGHBOURHOODS}, got {kind!r}")
+
+
+def _tiles(samples: np.ndarray, n_units: int, chunk_elements: int = 1 << 16) -> Iterator[np.ndarray]:
+    """Each sample as a (n_features, n_units) tile of identical columns, built a chunk at a time.
+
+    Subtracting the codebook from a tile is a contiguous operation, which numpy does markedly faster
+    than broadcasting a column; the chunk keeps the tiles in cache. The tiles are views into one reused
+    buffer: each is valid until the next is drawn.
+    """
+    n_samples, n_features = samples.shape
+    size = max(1, chunk_elements // (n_features * n_units))
+    buffer = np.empty((min(size, n_samples), n_features, n_units))
+    for start in range(0, n_samples, size):
+        chunk = buffer[: min(size, n_samples - start)]
+        chunk[...] = samples[start : start + size, :, None]
+        yield from chunk
 
 
 class HexSOM(ClassNamePrefixFeaturesOutMixin, TransformerMixin, ClusterMixin, BaseEstimator):
@@ -161,7 +178,7 @@ class HexSOM(ClassNamePrefixFeaturesOutMixin, TransformerMixin, ClusterMixin, Ba
         alphas = learning_rates(self.learning_rate_schedule, self.learning_rate, self.n_steps_)
         self.codebook_ = self._train(codebook, X[order], alphas, radii(
             self.radius_initial_, self.radius_final_, self.n_steps_))
-        self.labels_ = self.bmu(X)
+        self.labels_ = self._squared_distances(X).argmin(axis=1)
         return self
 
     def _check_params(self) -> None:
@@ -210,18 +227,18 @@ class HexSOM(ClassNamePrefixFeaturesOutMixin, TransformerMixin, ClusterMixin, Ba
         r2 = steps_radii**2
         r2[r2 == 0] = np.finfo(np.float64).eps
         weights_t = np.ascontiguousarray(codebook.T)
-        columns = np.ascontiguousarray(samples[:, :, None])
         difference = np.empty_like(weights_t)
         square = np.empty_like(weights_t)
         distance = np.empty(self.n_units)
         h = np.empty(self.n_units)
         ones = np.ones(samples.shape[1])
         subtract, multiply, add, dot, exp = np.subtract, np.multiply, np.add, np.dot, np.exp
+        tiles = _tiles(samples, self.n_units)
         if self.neighbourhood == "gaussian":
             stacked = np.ascontiguousarray(np.stack([squared, np.ones_like(squared)], axis=1))
             with np.errstate(divide="ignore"):  # α = 0 (last linear step) → log α = −inf → h = 0
                 coefficients = np.column_stack([-0.5 / r2, np.log(alphas)])
-            for x, coefficient in zip(columns, coefficients, strict=True):
+            for x, coefficient in zip(tiles, coefficients, strict=True):
                 subtract(x, weights_t, difference)
                 multiply(difference, difference, square)
                 bmu = dot(ones, square, distance).argmin()
@@ -229,7 +246,7 @@ class HexSOM(ClassNamePrefixFeaturesOutMixin, TransformerMixin, ClusterMixin, Ba
                 multiply(difference, h, difference)
                 add(weights_t, difference, weights_t)
         else:
-            for x, alpha, radius in zip(columns, alphas.tolist(), steps_radii.tolist(), strict=True):
+            for x, alpha, radius in zip(tiles, alphas.tolist(), steps_radii.tolist(), strict=True):
                 subtract(x, weights_t, difference)
                 multiply(difference, difference, square)
                 bmu = dot(ones, square, distance).argmin()
@@ -238,17 +255,21 @@ class HexSOM(ClassNamePrefixFeaturesOutMixin, TransformerMixin, ClusterMixin, Ba
                 add(weights_t, difference, weights_t)
         return np.ascontiguousarray(weights_t.T)
 
+    def _squared_distances(self, X: Any) -> np.ndarray:
+        """Squared Euclidean distances (n_samples, n_units) of validated ``X`` to the codebook."""
+        return cdist(X, self.codebook_, "sqeuclidean")
+
     def _check(self, X: Any) -> np.ndarray:
         check_is_fitted(self, "codebook_")
         return validate_data(self, X, dtype=np.float64, reset=False)
 
     def transform(self, X: Any) -> np.ndarray:
         """Euclidean distance of every sample to every unit's codebook vector, (n_samples, n_units)."""
-        return np.sqrt(cdist(self._check(X), self.codebook_, "sqeuclidean"))
+        return np.sqrt(self._squared_distances(self._check(X)))
 
     def bmu(self, X: Any) -> np.ndarray:
         """Index of the best-matching unit of each sample (first unit on ties, as in training)."""
-        return cdist(self._check(X), self.codebook_, "sqeuclidean").argmin(axis=1)
+        return self._squared_distances(self._check(X)).argmin(axis=1)
 
     def predict(self, X: Any) -> np.ndarray:
         """Best-matching unit of each sample (the SOM's quantisation cell, as a cluster label)."""
@@ -262,13 +283,12 @@ class HexSOM(ClassNamePrefixFeaturesOutMixin, TransformerMixin, ClusterMixin, Ba
 
     def quantization_error(self, X: Any) -> float:
         """Mean Euclidean distance of the samples to their best-matching codebook vectors."""
-        distances = cdist(self._check(X), self.codebook_, "sqeuclidean")
-        return float(np.sqrt(distances.min(axis=1)).mean())
+        return float(np.sqrt(self._squared_distances(self._check(X)).min(axis=1)).mean())
 
     def topographic_error(self, X: Any) -> float:
         """Fraction of samples whose best and second-best matching units are not lattice neighbours."""
         if self.n_units < 2:
             raise ValueError("the topographic error needs at least two units")
-        distances = cdist(self._check(X), self.codebook_, "sqeuclidean")
+        distances = self._squared_distances(self._check(X))
         best_two = np.argsort(distances, axis=1, kind="stable")[:, :2]
         return float(np.mean(self.lattice_distances_[best_two[:, 0], best_two[:, 1]] > _ADJACENT))

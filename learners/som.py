@@ -60,7 +60,7 @@ def radii(initial: float, final: float, n_steps: int) -> np.ndarray:
 
 def neighbourhood_weights(kind: Neighbourhood, squared_distances: np.ndarray, radius: float) -> np.ndarray:
     """h(U, r) for lattice distances U given squared: gaussian exp(−U²/2r²), cutgauss gaussian·[U ≤ r],
-    bubble [U ≤ r], ep (1 − U²/r²)·[U ≤ r]. A zero radius is replaced by the smallest float's worth."""
+    bubble [U ≤ r], ep (1 − U²/r²)·[U ≤ r]. A zero radius uses r² = machine epsilon, as the toolbox does."""
     r2 = radius * radius or np.finfo(np.float64).eps
     u = squared_distances / r2
     if kind == "gaussian":

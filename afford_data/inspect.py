@@ -81,17 +81,15 @@ def _structure_checks(bag: McapBag) -> list[Check]:
                     f"profile {scan.profile!r}, " + ("closing magic present" if tail == salvage.MAGIC
                                                      else "closing magic missing (file not finished)"))]
     counts: dict[int, int] = defaultdict(int)
-    bad = 0
-    for chunk in scan.chunks:
-        data = bag.chunk_data(chunk)
+    for _, data in bag.chunks_data(scan.chunks):
         if data is None:
-            bad += 1
             continue
         for opcode, body in salvage.chunk_records(data):
             if opcode == salvage.OP_MESSAGE:
                 counts[struct.unpack_from("<H", body, 0)[0]] += 1
     for message in scan.loose_messages:
         counts[message.channel_id] += 1
+    bad = len(bag.damaged_chunks)
     unchecked = sum(1 for chunk in scan.chunks if chunk.crc == 0)
     checks.append(Check("chunk CRCs", bad == 0 and not (unchecked and _ours(scan)),
                         f"{len(scan.chunks) - bad} of {len(scan.chunks)} chunks sound"
@@ -197,8 +195,7 @@ def _order_check(bag: Bag, times: dict[str, list[int]]) -> Check:
     if isinstance(bag, McapBag):
         last: dict[int, int] = {}
         backwards: dict[int, int] = defaultdict(int)
-        for chunk in bag.scan.chunks:
-            data = bag.chunk_data(chunk)
+        for _, data in bag.chunks_data(bag.scan.chunks):
             if data is None:
                 continue
             for opcode, body in salvage.chunk_records(data):

@@ -276,20 +276,23 @@ class McapBag(Bag):
     def close(self) -> None:
         self._stream.close()
 
-    def chunk_data(self, chunk: salvage.ChunkInfo) -> bytes | None:
-        """The decompressed records of ``chunk``, or None (noted in :attr:`report`) when it is damaged."""
-        if chunk.offset in self._bad:
-            return None
+    def chunks_data(self, chunks: Iterable[salvage.ChunkInfo]) -> Iterator[tuple[salvage.ChunkInfo, bytes | None]]:
+        """``(chunk, decompressed records)`` in order, None (noted in :attr:`report`) for a chunk found
+        damaged now; chunks already known to be damaged are left out."""
+        loaded = salvage.load_chunks(self._stream.fileno(), (c for c in chunks if c.offset not in self._bad))
         try:
-            return salvage.load_chunk(self._stream, chunk)
-        except salvage.ChunkDamaged as exc:
-            self._bad[chunk.offset] = (chunk.end - chunk.offset, str(exc))
-            return None
+            for chunk, data in loaded:
+                if isinstance(data, salvage.ChunkDamaged):
+                    self._bad[chunk.offset] = (chunk.end - chunk.offset, str(data))
+                    yield chunk, None
+                else:
+                    yield chunk, data
+        finally:
+            loaded.close()
 
     def _harvest(self) -> None:
         """Without a summary, read every chunk once for its schemas, channels and message counts."""
-        for chunk in self._scan.chunks:
-            data = self.chunk_data(chunk)
+        for chunk, data in self.chunks_data(self._scan.chunks):
             if data is None:
                 continue
             times = []
@@ -383,27 +386,34 @@ class McapBag(Bag):
             if loose.channel_id in channel_ids and low <= loose.log_time < high:
                 sources.append((loose.log_time, loose.offset, loose))
         sources.sort(key=lambda source: (source[0], source[1]))
+        loaded = self.chunks_data(source for _, _, source in sources if isinstance(source, salvage.ChunkInfo))
         heap: list[tuple[int, int, memoryview]] = []
         order = itertools.count()
         index = 0
-        while index < len(sources) or heap:
-            while index < len(sources) and (not heap or sources[index][0] <= heap[0][0]):
-                for log_time, body in self._source_messages(sources[index][2], channel_ids):
-                    if low <= log_time < high:
-                        heapq.heappush(heap, (log_time, next(order), body))
-                index += 1
-            if heap:
-                body = heapq.heappop(heap)[2]
-                yield (*salvage.message_header(body), salvage.message_data(body))
+        try:
+            while index < len(sources) or heap:
+                while index < len(sources) and (not heap or sources[index][0] <= heap[0][0]):
+                    for log_time, body in self._source_messages(sources[index][2], loaded, channel_ids):
+                        if low <= log_time < high:
+                            heapq.heappush(heap, (log_time, next(order), body))
+                    index += 1
+                if heap:
+                    body = heapq.heappop(heap)[2]
+                    yield (*salvage.message_header(body), salvage.message_data(body))
+        finally:
+            loaded.close()
 
     def _source_messages(self, source: salvage.ChunkInfo | salvage.LooseMessage,
+                         loaded: Iterator[tuple[salvage.ChunkInfo, bytes | None]],
                          channel_ids: set[int]) -> Iterator[tuple[int, memoryview]]:
-        """``(log_time, message record body)`` of the messages on ``channel_ids`` in one chunk or record."""
+        """``(log_time, message record body)`` of the messages on ``channel_ids`` in one chunk (the next of
+        ``loaded``) or unchunked record."""
         if isinstance(source, salvage.LooseMessage):
             self._stream.seek(source.offset + 9)
             yield source.log_time, memoryview(self._stream.read(source.length))
             return
-        data = self.chunk_data(source)
+        chunk, data = next(loaded)
+        assert chunk is source, "chunks are loaded in merge order"
         if data is None:
             return
         try:

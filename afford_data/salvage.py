@@ -4,14 +4,18 @@
 through the footer when one is present and its CRC holds, and notes every region it could not use as a
 :class:`Damage`. After a region that does not parse (a flipped length, garbage) it resynchronises on the
 next plausible chunk header, and chunks the summary indexes are added even when the walk missed them.
-:func:`load_chunk` decompresses one chunk and checks its CRC; :func:`chunk_records` splits it into records.
+:func:`load_chunk` decompresses one chunk and checks its CRC (:func:`load_chunks` many, on worker threads);
+:func:`chunk_records` splits a chunk into records.
 """
 
 from __future__ import annotations
 
+import os
 import struct
 import zlib
-from collections.abc import Iterator
+from collections import deque
+from collections.abc import Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import BinaryIO
@@ -47,6 +51,8 @@ _FOOTER_SIZE = _FOOTER.size + len(MAGIC)
 _COMPRESSIONS = ("", "lz4", "zstd")
 _RESYNC_WINDOW = 1 << 20
 _MAX_CHUNK_HEAD = _RECORD_HEADER.size + _CHUNK_FIXED.size + 4 + 8  # compression names are at most 4 bytes
+LOAD_THREADS = 2
+LOOKAHEAD = 2
 
 
 class ChunkDamaged(Exception):
@@ -167,10 +173,10 @@ def scan(path: str | Path) -> McapScan:
         return result
 
 
-def load_chunk(stream: BinaryIO, chunk: ChunkInfo) -> bytes:
-    """The decompressed records of ``chunk``, CRC-checked; raises :class:`ChunkDamaged`."""
-    stream.seek(chunk.data_offset)
-    data = stream.read(chunk.data_length)
+def load_chunk(fd: int, chunk: ChunkInfo) -> bytes:
+    """The decompressed records of ``chunk`` read from file descriptor ``fd``, CRC-checked; raises
+    :class:`ChunkDamaged`. Thread-safe (positioned reads)."""
+    data = os.pread(fd, chunk.data_length, chunk.data_offset)
     if len(data) != chunk.data_length:
         raise ChunkDamaged("chunk body is cut short")
     try:
@@ -185,6 +191,30 @@ def load_chunk(stream: BinaryIO, chunk: ChunkInfo) -> bytes:
     if chunk.crc and zlib.crc32(data) != chunk.crc:
         raise ChunkDamaged("chunk CRC mismatch")
     return data
+
+
+def load_chunks(fd: int, chunks: Iterable[ChunkInfo],
+                lookahead: int = LOOKAHEAD) -> Iterator[tuple[ChunkInfo, bytes | ChunkDamaged]]:
+    """``(chunk, records or why it is damaged)`` for ``chunks`` in order, loaded ``lookahead`` chunks ahead
+    on worker threads (decompression and CRC release the GIL, so they overlap with the consumer)."""
+    pool = ThreadPoolExecutor(max_workers=LOAD_THREADS, thread_name_prefix="mcap-chunks")
+    pending: deque[tuple[ChunkInfo, Future[bytes]]] = deque()
+    try:
+        for chunk in chunks:
+            pending.append((chunk, pool.submit(load_chunk, fd, chunk)))
+            if len(pending) > lookahead:
+                yield _result(*pending.popleft())
+        while pending:
+            yield _result(*pending.popleft())
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _result(chunk: ChunkInfo, future: Future[bytes]) -> tuple[ChunkInfo, bytes | ChunkDamaged]:
+    try:
+        return chunk, future.result()
+    except ChunkDamaged as exc:
+        return chunk, exc
 
 
 def chunk_records(data: bytes) -> Iterator[tuple[int, memoryview]]:

@@ -3,8 +3,9 @@
 Schemas are ``ros2msg`` text from the message contract, messages are CDR, every channel carries the
 ``offered_qos_profiles`` YAML that rosbag2 writes (``/tf_static`` latched), chunks are compressed with
 zstd, lz4 or nothing and carry CRCs. The file is written as ``<path>.part`` and renamed to ``<path>`` on a
-clean close; the open chunk is written out (and fsynced) at least every second of log time, so a crash
-loses at most that second and :func:`afford_data.recover.recover` salvages the rest.
+clean close; the open chunk is handed to the OS at least every second of log time (and fsynced right
+after, off the recording thread), so a crash loses at most that second and
+:func:`afford_data.recover.recover` salvages the rest.
 """
 
 from __future__ import annotations
@@ -17,11 +18,12 @@ from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType, TracebackType
-from typing import Any, BinaryIO, Literal, Self
+from typing import Any, Literal, Self
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from afford_data import __version__, messages
+from afford_data.sink import FileSink
 
 Compression = Literal["zstd", "lz4", "none"]
 COMPRESSIONS: dict[str, CompressionType] = {
@@ -33,6 +35,7 @@ PART_SUFFIX = ".part"
 DEFAULT_CHUNK_SIZE = 4 * 1024 * 1024
 FLUSH_INTERVAL_NS = 1_000_000_000
 LATCHED_TOPICS = frozenset({"/tf_static"})
+_DATA_END_CRC_OFFSET = 9  # opcode and record length precede the data end record's CRC
 
 # rosbag2's YAML for one offered QoS profile (numeric enums as Humble writes them; durations "infinite").
 _QOS_TEMPLATE = """\
@@ -93,10 +96,11 @@ class RecordingWriter:
         self.path = Path(path)
         self.part_path = part_path(self.path)
         self._flush_interval_ns = flush_interval_ns
-        self._fsync = fsync
-        self._stream: BinaryIO = open(self.part_path, "wb")  # noqa: SIM115 (closed by close/abort)
-        self._mcap = Writer(self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression],
-                            enable_crcs=True, enable_data_crcs=True)
+        self._sink = FileSink(self.part_path, fsync=fsync)
+        # The sink computes the data-section CRC off the recording thread; it is patched into the data end
+        # record on finish (mcap's own would be computed inline on every write).
+        self._mcap = Writer(self._sink, chunk_size=chunk_size,  # type: ignore[arg-type]
+                            compression=COMPRESSIONS[compression], enable_crcs=True, enable_data_crcs=False)
         self._mcap.start(profile="ros2", library=f"afford-data/{__version__}; {LIBRARY_IDENTIFIER}")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, tuple[int, str]] = {}
@@ -209,19 +213,18 @@ class RecordingWriter:
 
     def _flush(self) -> None:
         self._mcap.flush()
-        if self._fsync:
-            os.fsync(self._stream.fileno())
+        self._sink.sync()
         self._unflushed_since = None
 
     def _finish(self) -> None:
         self._closed = True
         try:
+            self._mcap.flush()
+            data_end, crc = self._sink.tell(), self._sink.crc()
             self._mcap.finish()
-            self._stream.flush()
-            if self._fsync:
-                os.fsync(self._stream.fileno())
+            self._sink.patch(data_end + _DATA_END_CRC_OFFSET, struct.pack("<I", crc))
         finally:
-            self._stream.close()
+            self._sink.close()
 
 
 @contextmanager

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from iohelpers import COLOR, DEPTH, T0, as_written, read_all, trial_messages, write_recording
 from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability, QosHistory, QosReliability
 from rosbags.rosbag2 import Reader as Rosbag2Reader
@@ -184,6 +185,8 @@ def test_summary_is_what_ros2_bag_info_reads(tmp_path: Path) -> None:
     assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
     assert all("offered_qos_profiles" in c.metadata for c in summary.channels.values())
     assert metadata == {"session": {"protocol": "ridge2009"}}
+    with open(path, "rb") as stream:  # chunk, data-section and summary CRCs
+        assert sum(1 for _ in StreamReader(stream, validate_crcs=True).records) > len(items)
     with Rosbag2Reader(path) as bag:  # the rosbag2 storage view `ros2 bag info` gives
         assert bag.message_count == len(items)
         assert bag.duration == items[-1][1] - T0 + 1

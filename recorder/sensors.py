@@ -92,10 +92,13 @@ def depth_edges(depth: np.ndarray, jump: float, width: int) -> np.ndarray:
 
 
 def look_at(eye: np.ndarray, target: np.ndarray) -> sapien.Pose:
-    """The SAPIEN camera pose (x forward, z up) at ``eye`` looking at ``target``."""
+    """The SAPIEN camera pose (x forward, z up) at ``eye`` looking at ``target``; a camera looking straight
+    down has the world's +x at the top of its image."""
     forward = target - eye
     forward = forward / np.linalg.norm(forward)
     left = np.cross([0.0, 0.0, 1.0], forward)
+    if np.linalg.norm(left) < 1e-9:
+        left = np.cross([1.0, 0.0, 0.0], forward)
     left = left / np.linalg.norm(left)
     up = np.cross(forward, left)
     matrix = np.eye(4)

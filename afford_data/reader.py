@@ -197,7 +197,7 @@ class McapBag(Bag):
         self._bad: dict[int, tuple[int, str]] = {}  # chunk offset -> (record size, reason)
         self._counts: dict[int, int] = dict(self._scan.summary_message_counts or {})
         if not self._scan.summary_ok:
-            self._harvest()
+            self._harvest()  # channels may be defined only inside chunks
         self._decoders: dict[int, Decoder | str] = {}
         self._channel_topics: dict[int, str] = {}
         raw_topics: dict[str, str] = {}
@@ -205,7 +205,11 @@ class McapBag(Bag):
             schema = self._scan.schemas.get(channel.schema_id)
             raw_topics.setdefault(channel.topic, schema.name if schema else "")
             self._channel_topics[channel.id] = channel.topic
-        super().__init__(path, raw_topics, topic_map)
+        try:
+            super().__init__(path, raw_topics, topic_map)
+        except InputError:
+            self._stream.close()
+            raise
 
     @property
     def scan(self) -> salvage.McapScan:
@@ -277,9 +281,8 @@ class McapBag(Bag):
         self._stream.close()
 
     def chunks_data(self, chunks: Iterable[salvage.ChunkInfo]) -> Iterator[tuple[salvage.ChunkInfo, bytes | None]]:
-        """``(chunk, decompressed records)`` in order, None (noted in :attr:`report`) for a chunk found
-        damaged now; chunks already known to be damaged are left out."""
-        loaded = salvage.load_chunks(self._stream.fileno(), (c for c in chunks if c.offset not in self._bad))
+        """``(chunk, decompressed records)`` in order, None (noted in :attr:`report`) for a damaged chunk."""
+        loaded = salvage.load_chunks(self._stream.fileno(), chunks)
         try:
             for chunk, data in loaded:
                 if isinstance(data, salvage.ChunkDamaged):
@@ -459,7 +462,11 @@ class RosbagsBag(Bag):
             raise InputError(f"cannot read {path} as a {_KIND_NAMES[kind]}: {_first_line(exc)}") from None
         connections = self._reader.connections
         self._decoders = {connection.id: self._make_decoder(connection.msgtype) for connection in connections}
-        super().__init__(path, {c.topic: c.msgtype for c in connections}, topic_map)
+        try:
+            super().__init__(path, {c.topic: c.msgtype for c in connections}, topic_map)
+        except InputError:
+            self.close()
+            raise
 
     @property
     def time_span(self) -> tuple[int, int] | None:

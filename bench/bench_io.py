@@ -95,13 +95,19 @@ def write_bare(path: Path, serialised: list[tuple[str, int, bytes]], compression
 
 
 def side_by_side(ours: Callable[[], float], bare: Callable[[], float], rounds: int) -> dict[str, float]:
-    """Alternate the two ``rounds`` times; the ratio of medians, bare time over ours (higher is better)."""
+    """Run the two back to back ``rounds`` times; the median of the per-round ratios bare time / our time
+    (higher is better; pairing the runs cancels most of the drift of a shared machine)."""
     ours_times, bare_times = [], []
-    for _ in range(rounds):
-        bare_times.append(bare())
-        ours_times.append(ours())
-    ours_s, bare_s = statistics.median(ours_times), statistics.median(bare_times)
-    return {"ours_s": round(ours_s, 4), "bare_s": round(bare_s, 4), "ratio": round(bare_s / ours_s, 3)}
+    for i in range(rounds):
+        if i % 2:
+            ours_times.append(ours())
+            bare_times.append(bare())
+        else:
+            bare_times.append(bare())
+            ours_times.append(ours())
+    ratios = [b / o for o, b in zip(ours_times, bare_times, strict=True)]
+    return {"ours_s": round(statistics.median(ours_times), 4), "bare_s": round(statistics.median(bare_times), 4),
+            "ratio": round(statistics.median(ratios), 3)}
 
 
 def bench_writer(folder: Path, count: int, rounds: int) -> dict[str, Any]:
@@ -129,10 +135,10 @@ def read_ours(path: Path) -> float:
     return time.perf_counter() - start
 
 
-def read_bare(path: Path) -> float:
+def read_bare(path: Path, validate_crcs: bool = False) -> float:
     start = time.perf_counter()
     with open(path, "rb") as stream:
-        for _ in make_reader(stream).iter_messages():
+        for _ in make_reader(stream, validate_crcs=validate_crcs).iter_messages():
             pass
     return time.perf_counter() - start
 
@@ -144,6 +150,8 @@ def bench_reader(folder: Path, count: int, rounds: int) -> dict[str, Any]:
         path = folder / f"read-{compression}.mcap"
         write_ours(path, items, compression)
         results[compression] = side_by_side(lambda p=path: read_ours(p), lambda p=path: read_bare(p), rounds)
+        checked = side_by_side(lambda p=path: read_ours(p), lambda p=path: read_bare(p, validate_crcs=True), rounds)
+        results[compression]["ratio_vs_bare_with_crcs"] = checked["ratio"]
         path.unlink()
     results["ratio"] = results["zstd"]["ratio"]
     return results
@@ -196,16 +204,21 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer frames and a 1 GB / 100 MB memory pair")
     args = parser.parse_args()
-    count, rounds, small_mb = (90, 3, 100) if args.quick else (300, 5, 200)
-    with tempfile.TemporaryDirectory(prefix="bench-io-") as name:
-        folder = Path(name)
-        results = {"quick": args.quick, "writer": bench_writer(folder, count, rounds),
-                   "reader": bench_reader(folder, count, rounds), "memory": bench_memory(folder, small_mb)}
+    count, rounds, small_mb = (90, 5, 100) if args.quick else (300, 7, 200)
+    # Throughput runs in memory (tmpfs) where there is one, so the disk's speed (the same for both) does not
+    # drown the writers' own cost; fsyncs still run. The memory pair goes to the ordinary temporary folder.
+    memory_folder = Path("/dev/shm") if Path("/dev/shm").is_dir() else None
+    with tempfile.TemporaryDirectory(prefix="bench-io-", dir=memory_folder) as fast, \
+            tempfile.TemporaryDirectory(prefix="bench-io-") as disk:
+        results = {"quick": args.quick, "throughput_folder": str(Path(fast).parent),
+                   "writer": bench_writer(Path(fast), count, rounds),
+                   "reader": bench_reader(Path(fast), count, rounds), "memory": bench_memory(Path(disk), small_mb)}
     for name in ("writer", "reader"):
         for compression in ("zstd", "lz4", "none"):
             r = results[name][compression]
+            extra = f"  (vs bare with CRC checks {r['ratio_vs_bare_with_crcs']:.3f})" if name == "reader" else ""
             print(f"{name:6s} {compression:4s}  ours {r['ours_s']:.3f} s  bare mcap {r['bare_s']:.3f} s  "
-                  f"ratio {r['ratio']:.3f}")
+                  f"ratio {r['ratio']:.3f}{extra}")
     memory = results["memory"]
     print(f"memory  {memory['large_mb']} MB → {memory['large_peak_rss_mb']} MB peak RSS, "
           f"{memory['small_mb']} MB → {memory['small_peak_rss_mb']} MB; ratio {memory['ratio']:.3f}")

@@ -18,7 +18,7 @@ from converters.perception.appearance import AppearanceMeter, AppearanceParams
 from converters.perception.background import BackgroundModel, motion_start
 from converters.perception.colour import ColourBins
 from converters.perception.geometry import apply, project
-from converters.perception.segmentation import Segmentation, SegmentationError, largest_component
+from converters.perception.segmentation import Segmentation, SegmentationError, graph_cut
 from converters.perception.tracker import ParticleFilterTracker, TrackerParams, ellipse_from_mask
 
 
@@ -167,9 +167,4 @@ class VideoAnalysis:
         trimap[cv2.dilate(probable, band) > 0] = cv2.GC_PR_BGD
         trimap[probable > 0] = cv2.GC_PR_FGD
         trimap[cv2.erode(probable, band) > 0] = cv2.GC_FGD
-        background, foreground = np.zeros((1, 65)), np.zeros((1, 65))
-        cv2.setRNGSeed(self._seed)
-        cv2.grabCut(np.ascontiguousarray(frame[..., ::-1]), trimap, None, background, foreground,
-                    p.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
-        mask = ((trimap == cv2.GC_FGD) | (trimap == cv2.GC_PR_FGD)).astype(np.uint8)
-        return largest_component(mask)
+        return graph_cut(np.ascontiguousarray(frame[..., ::-1]), trimap, p.grabcut_iterations, self._seed)

@@ -20,17 +20,19 @@ class BackgroundModel:
     def __init__(self, frames: Sequence[np.ndarray], *, noise_sigmas: float = 4.0, min_difference: int = 20):
         if not frames:
             raise ValueError("a background model needs at least one frame")
-        stack = np.stack([f.astype(np.int16) for f in frames])
-        median = np.median(stack, axis=0)
-        self.image = median.astype(np.uint8)
-        deviation = np.median(np.abs(stack - median), axis=0).max(axis=-1) if len(frames) > 2 else None
-        noise = 1.4826 * float(np.median(deviation)) if deviation is not None else 0.0
+        stack = np.stack(frames)
+        self.image = np.median(stack, axis=0).astype(np.uint8) if len(frames) > 1 else stack[0].copy()
+        # Sensor noise from consecutive learning frames (the difference of two has sqrt(2) times its spread).
+        noise = 0.0
+        if len(frames) > 1:
+            difference = np.maximum.reduce(cv2.split(cv2.absdiff(stack[1], stack[0])))
+            noise = 1.4826 * float(np.median(difference)) / np.sqrt(2.0)
         self.threshold = max(float(min_difference), noise_sigmas * noise)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 
     def foreground(self, frame: np.ndarray) -> np.ndarray:
         """Boolean foreground mask of an (H, W, 3) frame (largest channel difference, opened once)."""
-        difference = cv2.absdiff(frame, self.image).max(axis=-1)
+        difference = np.maximum.reduce(cv2.split(cv2.absdiff(frame, self.image)))
         mask = (difference > self.threshold).astype(np.uint8)
         return cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._kernel) > 0
 

@@ -2,14 +2,14 @@
 
 The tracker's image positions are projected onto the horizontal plane through the object's centre (the
 table plane raised by half the object's height) with the camera's intrinsics and its pose in the table
-frame. The track is smoothed (Savitzky–Golay) before distances and velocities are taken, so tracker
-jitter does not add up into the path length.
+frame. The track is smoothed (a Gaussian over time, edges replicated) before distances and velocities are
+taken, so tracker jitter does not add up into the path length.
 """
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
-from scipy.signal import savgol_filter
 
 from converters.perception.geometry import intersect_plane, pixel_rays
 
@@ -26,12 +26,12 @@ def table_track(pixels: np.ndarray, camera_matrix: np.ndarray, table_from_camera
     return intersect_plane(table_from_camera, rays, height)[:, :2]
 
 
-def smooth(track: np.ndarray, window: int = 9) -> np.ndarray:
-    """A Savitzky–Golay smoothed copy of an (N, 2) track (quadratic, ``window`` samples or fewer)."""
-    length = min(window, len(track) if len(track) % 2 else len(track) - 1)
-    if length < 3:
-        return track.copy()
-    return savgol_filter(track, length, min(2, length - 1), axis=0, mode="interp")
+def smooth(track: np.ndarray, sigma_frames: float = 2.0) -> np.ndarray:
+    """An (N, 2) track smoothed over time by a Gaussian of ``sigma_frames`` (OpenCV, edges replicated)."""
+    size = 2 * int(np.ceil(3 * sigma_frames)) + 1
+    column = np.ascontiguousarray(track, dtype=np.float64).reshape(-1, 1, 2)
+    blurred = cv2.GaussianBlur(column, (1, size), sigmaX=0.0, sigmaY=sigma_frames, borderType=cv2.BORDER_REPLICATE)
+    return blurred.reshape(-1, 2)
 
 
 def motion_features(times_s: np.ndarray, track: np.ndarray, start: int) -> dict[str, float]:

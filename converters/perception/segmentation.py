@@ -15,6 +15,8 @@ import open3d as o3d
 
 from converters.perception.geometry import depth_points, rigid
 
+_REFINEMENTS = 20
+
 
 class SegmentationError(ValueError):
     """No object could be separated from the table."""
@@ -84,22 +86,39 @@ class Segmentation:
 
 
 def fit_table_plane(points: np.ndarray, params: SegmentationParams) -> Plane:
-    """RANSAC plane of the dominant surface (Open3D), refined by least squares on its inliers."""
+    """RANSAC plane of the dominant surface (Open3D), refined by least squares on its inliers.
+
+    Open3D's RANSAC runs its iterations in parallel, so its inlier set may differ from run to run; the
+    refinement (refit, re-select the inliers, until the set no longer changes) converges to the same plane
+    from any of them, which keeps the features reproducible.
+    """
     if len(points) < 3:
         raise SegmentationError(f"only {len(points)} range points; cannot fit the table plane")
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     o3d.utility.random.seed(params.seed)
     _, inliers = cloud.segment_plane(distance_threshold=params.plane_distance_m, ransac_n=3,
                                      num_iterations=params.plane_iterations)
-    support = points[np.asarray(inliers, dtype=np.int64)]
-    centre = support.mean(axis=0)
-    normal = np.linalg.svd(support - centre, full_matrices=False)[2][2]
-    offset = -float(normal @ centre)
-    if offset < 0:  # face the camera, which sits at the optical frame's origin
-        normal, offset = -normal, -offset
-    residuals = support @ normal + offset
+    support = np.zeros(len(points), dtype=bool)
+    support[np.asarray(inliers, dtype=np.int64)] = True
+    for _ in range(_REFINEMENTS):
+        normal, offset = _least_squares_plane(points[support])
+        refined = np.abs(points @ normal + offset) < params.plane_distance_m
+        if np.array_equal(refined, support) or refined.sum() < 3:
+            break
+        support = refined
+    residuals = points[support] @ normal + offset
     noise = 1.4826 * float(np.median(np.abs(residuals - np.median(residuals))))
     return Plane(normal=normal, offset=offset, noise_m=noise)
+
+
+def _least_squares_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Total-least-squares plane through ``points``, its normal facing the optical frame's origin."""
+    centre = points.mean(axis=0)
+    normal = np.linalg.svd(points - centre, full_matrices=False)[2][2]
+    offset = -float(normal @ centre)
+    if offset < 0:
+        normal, offset = -normal, -offset
+    return normal, offset
 
 
 def segment_object(intensity: np.ndarray, depth: np.ndarray, camera_matrix: np.ndarray,
@@ -151,7 +170,7 @@ def _object_cluster(points: np.ndarray, pixels: np.ndarray, above: np.ndarray, s
 
 def _graph_cut(intensity: np.ndarray, height_image: np.ndarray, valid: np.ndarray, coarse: np.ndarray,
                threshold: float, params: SegmentationParams) -> np.ndarray:
-    """grabCut on (intensity, height, intensity), seeded by the range cluster; the largest component."""
+    """grabCut on (intensity, height, intensity), seeded by the range cluster."""
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     closed = cv2.morphologyEx(coarse.astype(np.uint8), cv2.MORPH_CLOSE, kernel)
     band = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * params.band_px + 1, 2 * params.band_px + 1))
@@ -166,12 +185,25 @@ def _graph_cut(intensity: np.ndarray, height_image: np.ndarray, valid: np.ndarra
     # Pixels without a range return get the height of their surroundings, not the table's.
     height_channel = cv2.inpaint(height_channel, (~valid).astype(np.uint8), 3, cv2.INPAINT_TELEA)
     grey = np.ascontiguousarray(intensity, dtype=np.uint8)
-    image = cv2.merge([grey, height_channel, grey])
+    return graph_cut(cv2.merge([grey, height_channel, grey]), trimap, params.grabcut_iterations, params.seed)
+
+
+def graph_cut(image: np.ndarray, trimap: np.ndarray, iterations: int, seed: int, margin: int = 16) -> np.ndarray:
+    """OpenCV's grabCut from a trimap (``GC_*`` labels), run on the box around the undecided pixels plus
+    ``margin`` (the colour models then describe the object's surroundings, and it is faster); the largest
+    component of the foreground, as a full-size boolean mask."""
+    rows, cols = np.nonzero(trimap != cv2.GC_BGD)
+    if len(rows) == 0:
+        raise SegmentationError("the graph cut has no undecided pixels to label")
+    top, left = max(rows.min() - margin, 0), max(cols.min() - margin, 0)
+    bottom, right = min(rows.max() + margin + 1, trimap.shape[0]), min(cols.max() + margin + 1, trimap.shape[1])
+    labels = np.ascontiguousarray(trimap[top:bottom, left:right])
     background, foreground = np.zeros((1, 65)), np.zeros((1, 65))
-    cv2.setRNGSeed(params.seed)  # grabCut's k-means draws from OpenCV's global generator
-    cv2.grabCut(image, trimap, None, background, foreground, params.grabcut_iterations,
-                cv2.GC_INIT_WITH_MASK)
-    mask = ((trimap == cv2.GC_FGD) | (trimap == cv2.GC_PR_FGD)).astype(np.uint8)
+    cv2.setRNGSeed(seed)  # grabCut's k-means draws from OpenCV's global generator
+    cv2.grabCut(np.ascontiguousarray(image[top:bottom, left:right]), labels, None, background, foreground,
+                iterations, cv2.GC_INIT_WITH_MASK)
+    mask = np.zeros(trimap.shape, dtype=np.uint8)
+    mask[top:bottom, left:right] = (labels == cv2.GC_FGD) | (labels == cv2.GC_PR_FGD)
     return largest_component(mask)
 
 

@@ -272,8 +272,8 @@ class Push:
         """The trial's parameters for ``/afford/trial``."""
         return {
             "affordance": AFFORDANCES[self.spec.id],
-            "object_start": {"position": np.round(self.start_pose.p, 6).tolist(),
-                             "quaternion_wxyz": np.round(self.start_pose.q, 6).tolist(), "frame": "table"},
+            "object_start": {"position": _rounded(self.start_pose.p), "quaternion_wxyz": _rounded(self.start_pose.q),
+                             "frame": "table"},
             "push": {"start": self.push_start.tolist(), "end": self.push_end.tolist(), "frame": "table",
                      "speed": self.config.push_speed, "tool": "fingers down, last links orthogonal to the table"},
             "video": {"fps": self.config.fps, "width": self.config.resolution[0],
@@ -410,6 +410,10 @@ class McapLog:
         write("/groundtruth/camera/color/mask",
               messages.image_from_array(camera.mask(push.object), "mono8", now, frame), now)
         self.frames += 1
+
+
+def _rounded(values: Any) -> list[float]:
+    return [round(float(v), 6) for v in values]
 
 
 def _vector3(values: Any) -> Any:

@@ -118,7 +118,12 @@ class Camera:
                                                    spec.width / 2, spec.height / 2, 0.0)
         # SAPIEN puts pixel u's centre at u + 0.5; ROS at u.
         self.cx, self.cy = spec.width / 2 - 0.5, spec.height / 2 - 0.5
-        self.pose = look_at(stage.to_world(spec.eye), stage.to_world(spec.target))
+        self.aim(spec.eye, spec.target)
+
+    def aim(self, eye: tuple[float, float, float] | np.ndarray,
+            target: tuple[float, float, float] | np.ndarray) -> None:
+        """Put the camera at ``eye`` looking at ``target`` (table frame), as a moving head turns its eye."""
+        self.pose = look_at(self._stage.to_world(eye), self._stage.to_world(target))
         self._component.entity.set_pose(self.pose)
         rotation = self.pose.to_transformation_matrix()[:3, :3] @ _OPTICAL_IN_CAMERA
         optical = np.eye(4)

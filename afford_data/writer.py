@@ -32,7 +32,7 @@ COMPRESSIONS: dict[str, CompressionType] = {
     "none": CompressionType.NONE,
 }
 PART_SUFFIX = ".part"
-DEFAULT_CHUNK_SIZE = 4 * 1024 * 1024
+DEFAULT_CHUNK_SIZE = 1024 * 1024  # mcap's default; holds one 640×480 RGB-D pair
 FLUSH_INTERVAL_NS = 1_000_000_000
 LATCHED_TOPICS = frozenset({"/tf_static"})
 _DATA_END_CRC_OFFSET = 9  # opcode and record length precede the data end record's CRC

@@ -100,6 +100,7 @@ class TrialAnalysis:
 
     row: dict[str, Any]
     segmentation: Segmentation
+    camera: CameraModel
     video: VideoResult
     track_xy: np.ndarray
     """(N, 2) table-frame positions of the tracked object, one per video frame."""
@@ -205,6 +206,7 @@ def _analysis(trial: _Trial) -> TrialAnalysis:
     motion = motion_features(times_s, track, result.motion_start)
     colour, edge, product = result.appearance
     effect = {name: motion[name] for name in MOTION_FEATURES}
+    effect["final_x"], effect["final_y"] = (float(v) for v in _final_position(trial.segmentation, camera, result))
     effect.update(color_hist_diff=colour, edge_hist_diff=edge, color_edge_product=product)
     start = trial.start
     extra = json.loads(start.parameters_json or "{}")
@@ -222,7 +224,7 @@ def _analysis(trial: _Trial) -> TrialAnalysis:
     row.update({f"object_{name}": float(trial.object_features[name])
                 for name in ("curvature_1", "curvature_2", *SHAPE_FEATURES)})
     row.update({f"effect_{name}": float(value) for name, value in effect.items()})
-    return TrialAnalysis(row=row, segmentation=trial.segmentation, video=result, track_xy=track)
+    return TrialAnalysis(row=row, segmentation=trial.segmentation, camera=camera, video=result, track_xy=track)
 
 
 def _table_track(segmentation: Segmentation, camera: CameraModel, result: VideoResult) -> np.ndarray:
@@ -233,10 +235,28 @@ def _table_track(segmentation: Segmentation, camera: CameraModel, result: VideoR
     between the projected track while the object rests and its centre measured in the range data is
     taken off the whole track.
     """
-    centre = apply(camera.table_from_stereo, segmentation.centre()[None])[0]
+    centre = _stereo_centre(segmentation, camera)
     raw = table_track(result.centres_px, camera.matrix, camera.table_from_colour, float(centre[2]))
     resting = raw[: max(1, min(result.motion_start, len(raw)))]
     return raw + (centre[:2] - resting.mean(axis=0))
+
+
+def _final_position(segmentation: Segmentation, camera: CameraModel, result: VideoResult) -> np.ndarray:
+    """Where the object ended: the last frame's segmentation centroid on the table, anchored like the track
+    but by the first frame's segmentation centroid (two graph cuts share their bias)."""
+    centre = _stereo_centre(segmentation, camera)
+    centroids = np.array([_centroid(result.first_mask), _centroid(result.final_mask)])
+    first, final = table_track(centroids, camera.matrix, camera.table_from_colour, float(centre[2]))
+    return final + (centre[:2] - first)
+
+
+def _stereo_centre(segmentation: Segmentation, camera: CameraModel) -> np.ndarray:
+    return apply(camera.table_from_stereo, segmentation.centre()[None])[0]
+
+
+def _centroid(mask: np.ndarray) -> tuple[float, float]:
+    rows, cols = np.nonzero(mask)
+    return float(cols.mean()), float(rows.mean())
 
 
 def _check_frame_gaps(times: list[int]) -> None:

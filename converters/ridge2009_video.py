@@ -9,6 +9,7 @@ accumulate.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import cv2
@@ -17,9 +18,9 @@ import numpy as np
 from converters.perception.appearance import AppearanceMeter, AppearanceParams
 from converters.perception.background import BackgroundModel, motion_start
 from converters.perception.colour import ColourBins
-from converters.perception.geometry import apply, project
+from converters.perception.geometry import apply, intersect_plane, invert, pixel_rays, project
 from converters.perception.segmentation import Segmentation, SegmentationError, graph_cut
-from converters.perception.tracker import ParticleFilterTracker, TrackerParams, ellipse_from_mask
+from converters.perception.tracker import Ellipse, ParticleFilterTracker, TrackerParams, ellipse_from_mask
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,9 @@ class VideoParams:
     unknown_margin_px: int = 3
     seed_band_px: int = 10
     grabcut_iterations: int = 4
+    final_core: float = 0.4
+    final_grow: float = 1.3
+    final_search_scale: float = 2.2
     colour: ColourBins = field(default_factory=ColourBins)
     tracker: TrackerParams = field(default_factory=TrackerParams)
     appearance: AppearanceParams = field(default_factory=AppearanceParams)
@@ -64,6 +68,8 @@ class VideoResult:
     appearance: tuple[float, float, float]
     """Mean colour difference, mean edge difference, their product."""
     first_mask: np.ndarray
+    final_mask: np.ndarray
+    """The object in the last frame: a graph cut seeded by the tracker's last ellipse."""
 
 
 class VideoAnalysis:
@@ -83,6 +89,7 @@ class VideoAnalysis:
         self._appearance: AppearanceMeter | None = None
         self._background: BackgroundModel | None = None
         self._first_mask: np.ndarray | None = None
+        self._last: tuple[np.ndarray, Ellipse] | None = None
 
     def add(self, time_ns: int, frame: np.ndarray) -> None:
         """Process one ``rgb8`` frame (frames must come in time order)."""
@@ -103,13 +110,14 @@ class VideoAnalysis:
         if len(self._times) < self.params.min_frames:
             raise SegmentationError(f"only {len(self._times)} video frames in the trial "
                                     f"(need at least {self.params.min_frames})")
-        assert self._appearance is not None and self._first_mask is not None
+        assert self._appearance is not None and self._first_mask is not None and self._last is not None
         object_area = float(np.count_nonzero(self._first_mask))
         start = motion_start(self._areas, self.params.learning_frames,
                              self.params.expansion_fraction * object_area)
         return VideoResult(times_ns=np.array(self._times, dtype=np.int64), centres_px=np.array(self._centres),
                            foreground_areas=np.array(self._areas), motion_start=start,
-                           appearance=self._appearance.features(start), first_mask=self._first_mask)
+                           appearance=self._appearance.features(start), first_mask=self._first_mask,
+                           final_mask=self._final_mask(*self._last))
 
     def _start(self) -> None:
         p = self.params
@@ -124,8 +132,9 @@ class VideoAnalysis:
         unknown = cv2.dilate(mask.astype(np.uint8), np.ones((2 * p.unknown_margin_px + 1,) * 2, np.uint8)) > 0
         background_bins = p.colour.quantise(self._background.image)
         background_bins[unknown] = p.colour.count
-        self._tracker = ParticleFilterTracker(bins, background_bins, ellipse_from_mask(mask), p.colour.count,
-                                              p.tracker, seed=self._seed)
+        start = ellipse_from_mask(mask)
+        self._tracker = ParticleFilterTracker(bins, background_bins, start, p.colour.count, p.tracker,
+                                              seed=self._seed, perspective=self._perspective(start))
         self._appearance = AppearanceMeter(bins, mask, p.colour.count, p.appearance)
         self._pending = []
         for time_ns, frame in frames:
@@ -140,7 +149,35 @@ class VideoAnalysis:
         self._appearance.update(bins, grey, centre)
         self._times.append(time_ns)
         self._centres.append(centre)
+        self._last = (frame, estimate.ellipse)
         self._areas.append(int(np.count_nonzero(self._background.foreground(frame))))
+
+    def _final_mask(self, frame: np.ndarray, ellipse: Ellipse) -> np.ndarray:
+        """The object in the last frame: grabCut seeded by the tracker's ellipse (sure inside its core,
+        probable inside it grown a little, undecided around it)."""
+        p = self.params
+        trimap = np.full(frame.shape[:2], cv2.GC_BGD, np.uint8)
+        for scale, label in ((p.final_search_scale, cv2.GC_PR_BGD), (p.final_grow, cv2.GC_PR_FGD),
+                             (p.final_core, cv2.GC_FGD)):
+            axes = (max(1, round(ellipse.major * scale)), max(1, round(ellipse.minor * scale)))
+            cv2.ellipse(trimap, (round(ellipse.u), round(ellipse.v)), axes, np.degrees(ellipse.angle), 0, 360,
+                        int(label), -1)
+        return graph_cut(np.ascontiguousarray(frame[..., ::-1]), trimap, p.grabcut_iterations, self._seed)
+
+    def _perspective(self, start: Ellipse) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """Image scale at centres (u, v) relative to the start, for an object moving on the table: the
+        inverse ratio of the depths at which the rays meet the plane through the object's centre."""
+        camera = self.camera
+        assert camera is not None
+        centre = apply(camera.table_from_stereo, self._segmentation.centre()[None])[0]
+
+        def depth(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+            rays = pixel_rays(camera.matrix, u, v)
+            points = intersect_plane(camera.table_from_colour, rays, float(centre[2]))
+            return apply(invert(camera.table_from_colour), points)[:, 2]
+
+        start_depth = float(depth(np.array([start.u]), np.array([start.v]))[0])
+        return lambda u, v: start_depth / np.maximum(depth(u, v), 1e-3)
 
     def _first_frame_mask(self, frame: np.ndarray) -> np.ndarray:
         """The object in the first frame: grabCut seeded by the stereo segmentation seen from this camera.

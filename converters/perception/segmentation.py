@@ -199,7 +199,7 @@ def graph_cut(image: np.ndarray, trimap: np.ndarray, iterations: int, seed: int,
     bottom, right = min(rows.max() + margin + 1, trimap.shape[0]), min(cols.max() + margin + 1, trimap.shape[1])
     labels = np.ascontiguousarray(trimap[top:bottom, left:right])
     background, foreground = np.zeros((1, 65)), np.zeros((1, 65))
-    cv2.setRNGSeed(seed)  # grabCut's k-means draws from OpenCV's global generator
+    cv2.setRNGSeed(seed % 2**31)  # grabCut's k-means draws from OpenCV's global generator (an int32 seed)
     cv2.grabCut(np.ascontiguousarray(image[top:bottom, left:right]), labels, None, background, foreground,
                 iterations, cv2.GC_INIT_WITH_MASK)
     mask = np.zeros(trimap.shape, dtype=np.uint8)

@@ -2,16 +2,19 @@
 
 Written by hand because no library in the stack offers one (OpenCV's trackers are single-hypothesis and
 cannot weigh the background image in). It follows the trackers ridge2009 builds on: particles are ellipses
-(centre, velocity, scale) whose colour histograms, sampled with an Epanechnikov kernel, are compared with
-the object's reference histogram by the Bhattacharyya distance (Pérez et al. 2002); the same region of the
-background image gives a second histogram, and a hypothesis that merely looks like the background is
-penalised (Kristan et al.). The dynamics mix a nearly-constant-velocity model with a random walk, so a few
-particles suffice both while the object is pushed and when it stops suddenly. Everything is vectorised:
-all particles' histograms come from one ``np.bincount`` over quantised colours.
+(centre, velocity, scale) whose colour histograms, sampled with an Epanechnikov kernel (one per quadrant
+of the ellipse), are compared with the object's reference histograms by the Bhattacharyya distance (Pérez
+et al. 2002). The same region of the background image gives a second histogram, and the likelihood is
+weighed by the odds that the region looks more like the object than like the background there: a
+hypothesis that merely looks like the background is penalised (after Kristan et al.), one that only differs
+from it (the moving arm) gains nothing. The dynamics mix a nearly-constant-velocity model with a random
+walk, so a few particles suffice both while the object is pushed and when it stops suddenly. Everything is
+vectorised: all particles' histograms come from one ``np.bincount`` over quantised colours.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -25,14 +28,15 @@ class TrackerParams:
 
     particles: int = 150
     grid: int = 13
+    quadrants: bool = True
     likelihood_sigma: float = 0.12
-    background_weight: float = 0.5
+    background_weight: float = 1.0
     position_noise: float = 0.06
     velocity_noise: float = 0.04
     random_walk_fraction: float = 0.3
     random_walk_noise: float = 0.15
-    scale_noise: float = 0.02
-    scale_limits: tuple[float, float] = (0.75, 1.3)
+    scale_noise: float = 0.01
+    scale_limits: tuple[float, float] = (0.85, 1.15)
 
     def as_dict(self) -> dict[str, object]:
         """The parameters as a JSON-ready dict."""
@@ -84,11 +88,16 @@ class ParticleFilterTracker:
 
     ``background_bins`` is the quantised background image; pixels where the background is unknown (where
     the object stood while it was learned) hold ``bin_count``, an extra bin no frame pixel falls into.
+    ``perspective(u, v)``, when given, is the object's image scale at centres (u, v) relative to its start
+    (known from the camera's geometry when the object moves on a plane); each particle's own scale is then
+    a small correction on top of it.
     """
 
     def __init__(self, first_bins: np.ndarray, background_bins: np.ndarray, start: Ellipse, bin_count: int,
-                 params: TrackerParams | None = None, seed: int = 0) -> None:
+                 params: TrackerParams | None = None, seed: int = 0,
+                 perspective: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> None:
         self.params = params or TrackerParams()
+        self._perspective = perspective
         self._rng = np.random.default_rng(seed)
         self._bin_count = bin_count + 1
         self._background = background_bins
@@ -100,8 +109,12 @@ class ParticleFilterTracker:
         gx, gy = np.meshgrid(axis, axis)
         inside = gx**2 + gy**2 < 1.0
         unit = np.column_stack([gx[inside], gy[inside]])
+        # With quadrants, each quarter of the ellipse has its own histogram: the layout of colours then
+        # pins the ellipse down on an evenly coloured object, where one histogram would let it slide.
+        self._part = ((unit[:, 0] > 0) + 2 * (unit[:, 1] > 0)) if self.params.quadrants else np.zeros(len(unit), int)
+        self._parts = int(self._part.max()) + 1
         self._kernel = 1.0 - (unit**2).sum(axis=1)
-        self._kernel /= self._kernel.sum()
+        self._kernel /= np.bincount(self._part, weights=self._kernel)[self._part]
         c, s = np.cos(start.angle), np.sin(start.angle)
         self._offsets = unit * [start.major, start.minor] @ np.array([[c, s], [-s, c]])
         n = self.params.particles
@@ -118,21 +131,29 @@ class ParticleFilterTracker:
         self._predict()
         hypotheses = self._histograms(bins, self._state)
         backgrounds = self._histograms(self._background, self._state)
-        d_object = bhattacharyya_distance(hypotheses, self._reference)
-        d_background = bhattacharyya_distance(hypotheses, backgrounds)
-        score = -(d_object**2 - self.params.background_weight * d_background**2)
-        log_weights = np.log(self._weights) + score / (2.0 * self.params.likelihood_sigma**2)
+        scale = 2.0 * self.params.likelihood_sigma**2
+        d_object = (bhattacharyya_distance(hypotheses, self._reference) ** 2).mean(axis=1) / scale
+        d_background = (bhattacharyya_distance(hypotheses, backgrounds) ** 2).mean(axis=1) / scale
+        # Object likelihood times the odds that the region is the object rather than the background.
+        log_likelihood = -d_object - self.params.background_weight * np.logaddexp(0.0, d_object - d_background)
+        log_weights = np.log(self._weights) + log_likelihood
         log_weights -= log_weights.max()
         weights = np.exp(log_weights)
         self._weights = weights / weights.sum()
         mean = self._weights @ self._state
         estimate_histogram = self._histograms(bins, mean[None])[0]
-        confidence = 1.0 - float(bhattacharyya_distance(estimate_histogram, self._reference)) ** 2
+        confidence = 1.0 - float((bhattacharyya_distance(estimate_histogram, self._reference) ** 2).mean())
         if 1.0 / np.sum(self._weights**2) < 0.5 * len(self._weights):
             self._resample()
-        start = self._start
-        return Estimate(Ellipse(float(mean[0]), float(mean[1]), start.major * mean[4], start.minor * mean[4],
+        start, scale = self._start, float(self._scales(mean[None])[0])
+        return Estimate(Ellipse(float(mean[0]), float(mean[1]), start.major * scale, start.minor * scale,
                                 start.angle), confidence)
+
+    def _scales(self, states: np.ndarray) -> np.ndarray:
+        """The image scale of each state's ellipse: its own factor times the perspective's, if any."""
+        if self._perspective is None:
+            return states[:, 4]
+        return states[:, 4] * self._perspective(states[:, 0], states[:, 1])
 
     def _predict(self) -> None:
         p, state, rng = self.params, self._state, self._rng
@@ -147,15 +168,17 @@ class ParticleFilterTracker:
         state[:, 4] = np.clip(state[:, 4] * np.exp(noise[:, 4] * p.scale_noise), *p.scale_limits)
 
     def _histograms(self, bins: np.ndarray, states: np.ndarray) -> np.ndarray:
-        """Kernel-weighted colour histograms (rows sum to 1) of the ellipses of ``states``."""
+        """Kernel-weighted colour histograms, (states, parts, bins) each summing to 1, of the ellipses."""
         height, width = bins.shape
-        points = states[:, None, :2] + states[:, None, 4:5] * self._offsets[None]
+        points = states[:, None, :2] + self._scales(states)[:, None, None] * self._offsets[None]
         cols = np.clip(np.rint(points[..., 0]).astype(np.int64), 0, width - 1)
         rows = np.clip(np.rint(points[..., 1]).astype(np.int64), 0, height - 1)
-        index = bins[rows, cols] + np.arange(len(states))[:, None] * self._bin_count
+        group = np.arange(len(states))[:, None] * self._parts + self._part[None]
+        index = bins[rows, cols] + group * self._bin_count
         weights = np.broadcast_to(self._kernel, index.shape)
-        counts = np.bincount(index.ravel(), weights=weights.ravel(), minlength=len(states) * self._bin_count)
-        return counts.reshape(len(states), self._bin_count)
+        size = len(states) * self._parts * self._bin_count
+        counts = np.bincount(index.ravel(), weights=weights.ravel(), minlength=size)
+        return counts.reshape(len(states), self._parts, self._bin_count)
 
     def _resample(self) -> None:
         """Systematic resampling."""

@@ -208,29 +208,24 @@ def body_of(entity: sapien.Entity) -> sapien.physx.PhysxRigidDynamicComponent:
 
 
 class RollingResistance:
-    """Rolling resistance for round objects: a torque of ``c·m·g·r`` against their horizontal spin, applied
-    before every physics step (``r`` the rest height); it never reverses the spin within one step."""
+    """Rolling resistance of a round object: a torque of ``c·m·g·r`` against its horizontal spin, applied
+    before every physics step (``r`` its rest height); it never reverses the spin within one step."""
 
-    def __init__(self, objects: list[tuple[sapien.Entity, ObjectSpec]], timestep: float) -> None:
+    def __init__(self, entity: sapien.Entity, spec: ObjectSpec, timestep: float) -> None:
+        self._body = body_of(entity)
         self._timestep = timestep
-        self._bodies = []
-        for entity, spec in objects:
-            if spec.rolling_resistance > 0.0:
-                radius = spec.rest_height
-                body = body_of(entity)
-                torque = spec.rolling_resistance * spec.mass * GRAVITY * radius
-                rolling_inertia = float(np.max(body.inertia)) + spec.mass * radius**2
-                self._bodies.append((body, torque, rolling_inertia))
+        radius = spec.rest_height
+        self._torque = spec.rolling_resistance * spec.mass * GRAVITY * radius
+        self._rolling_inertia = float(np.max(self._body.inertia)) + spec.mass * radius**2
 
     def apply(self) -> None:
-        """Add this step's resisting torque to every rolling body that is awake."""
-        for body, torque, rolling_inertia in self._bodies:
-            if body.is_sleeping:
-                continue
-            spin = np.asarray(body.angular_velocity, dtype=np.float64)
-            spin[2] = 0.0
-            speed = float(np.linalg.norm(spin))
-            if speed < 1e-9:
-                continue
-            magnitude = min(torque, speed * rolling_inertia / self._timestep)
-            body.add_force_torque(np.zeros(3), -magnitude * spin / speed)
+        """Add this step's resisting torque, unless the body sleeps or does not spin."""
+        if self._body.is_sleeping:
+            return
+        spin = np.asarray(self._body.angular_velocity, dtype=np.float64)
+        spin[2] = 0.0
+        speed = float(np.linalg.norm(spin))
+        if speed < 1e-9:
+            return
+        magnitude = min(self._torque, speed * self._rolling_inertia / self._timestep)
+        self._body.add_force_torque(np.zeros(3), -magnitude * spin / speed)

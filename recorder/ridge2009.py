@@ -12,7 +12,7 @@ after the push has passed. Default session: 8 objects × 20 pushes = 160 trials,
 pushes object ``i mod 8``).
 
 Geometry (metres, table frame): arm base at (-0.30, 0, 0); object start at (-0.07, 0); push from x = -0.19
-to x = 0 at 8 mm above the table; the arm waits 0.12 m above the push start.
+to x = 0 at 8 mm above the table; the arm waits 0.18 m above the push start.
 
 Topics, frames and rates (physics at 240 Hz; ``fps`` is the video rate, 30 by default; all images and
 poses of a camera are in its optical frame, ``stereo_optical`` or ``camera_color_optical``; types are
@@ -54,14 +54,13 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-import sapien
 
 from afford_data import messages
 from afford_data.errors import InputError
 from afford_data.writer import RecordingWriter
 from recorder import objects
 from recorder.arm import Arm
-from recorder.scene import Stage, StageSpec
+from recorder.scene import Stage, StageSpec, placement
 from recorder.sensors import Camera, CameraSpec, DepthNoise
 from recorder.session import TrialTask, run_session
 
@@ -76,7 +75,7 @@ STATE_RATE = 120
 ARM_BASE = (-0.30, 0.0, 0.0)
 OBJECT_START = (-0.07, 0.0)
 PUSH_START_X, PUSH_END_X, PUSH_HEIGHT = -0.19, 0.0, 0.008
-WAIT_HEIGHT = 0.12
+WAIT_HEIGHT = 0.18
 APPROACH_SPEED, LIFT_SPEED, LIFT_HEIGHT = 0.10, 0.10, 0.08
 SETTLE_S = 0.3
 REST_SPEED, REST_SPIN, REST_S = 0.004, 0.05, 0.25
@@ -146,8 +145,8 @@ class Config:
 
 
 DEFAULT = Config()
-QUICK = Config(pushes=1, fps=15, resolution=(320, 240), stereo_resolution=(320, 240), time_limit=3.0)
-"""All eight objects once, small images, 15 frames/s, a shorter wait for rest: tests and the demo."""
+QUICK = Config(pushes=1, fps=15, resolution=(320, 240), stereo_resolution=(320, 240))
+"""All eight objects once, small images, 15 frames/s: tests and the demo (still waits for rest)."""
 
 
 # --- command line ------------------------------------------------------------------------------------
@@ -163,7 +162,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--depth-noise", choices=("on", "off"), help="range noise on the stereo depth (default on)")
     group.add_argument("--push-speed", type=float, help="push speed in m/s (default 0.15)")
     group.add_argument("--time-limit", type=float,
-                       help="seconds after the push to wait for the object to rest (default 6, --quick 3)")
+                       help="seconds after the push to wait for the object to rest (default 6)")
 
 
 def make_config(*, quick: bool = False, objects: str | Sequence[str] | None = None, pushes: int | None = None,
@@ -219,7 +218,7 @@ def _parse_resolution(text: str) -> tuple[int, int]:
 def stereo_camera(config: Config) -> CameraSpec:
     """The Bumblebee-like stereo camera: right of the workspace (-y), above the table, looking down."""
     width, height = config.stereo_resolution
-    return CameraSpec("stereo", FRAMES["stereo"], width, height, fovx_deg=45.0, eye=(-0.07, -0.55, 0.75),
+    return CameraSpec("stereo", FRAMES["stereo"], width, height, fovx_deg=45.0, eye=(0.05, -0.55, 0.75),
                       target=(-0.07, 0.0, 0.0), mode="mono8")
 
 
@@ -247,11 +246,10 @@ class Push:
         self.rng = np.random.default_rng(seed)
         self.stage = Stage(StageSpec(), render=render)
         self.arm = Arm(self.stage, ARM_BASE)
-        self.start_pose = self._placement()
-        self.object = objects.build(self.stage.scene, self.spec, render=render)
-        self.object.set_pose(sapien.Pose(self.stage.to_world(self.start_pose.p), self.start_pose.q))
-        self.stage.before_step.append(objects.RollingResistance([(self.object, self.spec)],
-                                                                self.stage.spec.timestep).apply)
+        # Centred at the start position, a hair above the table so it settles onto it.
+        start = (*OBJECT_START, self.spec.rest_height + 0.0005)
+        self.start_pose = placement(start, 0.0, self.rng, position_sigma=PLACEMENT_SIGMA, yaw_sigma_deg=YAW_SIGMA_DEG)
+        self.object = self.stage.add_object(self.spec, self.start_pose)
         self.body = objects.body_of(self.object)
         self.stereo = Camera(self.stage, stereo_camera(config)) if render else None
         self.front = Camera(self.stage, front_camera(config)) if render else None
@@ -259,14 +257,6 @@ class Push:
         self.push_end = np.array([PUSH_END_X, 0.0, PUSH_HEIGHT])
         self.arm.place(tuple(np.add(self.push_start, [0.0, 0.0, WAIT_HEIGHT])))
         self.phase = "trial_start"
-
-    def _placement(self) -> sapien.Pose:
-        """The object's start pose (table frame): centred at the start position, seeded noise; a hair above
-        the table so it settles onto it."""
-        dx, dy = self.rng.normal(0.0, PLACEMENT_SIGMA, 2)
-        yaw = np.deg2rad(self.rng.normal(0.0, YAW_SIGMA_DEG))
-        position = [OBJECT_START[0] + dx, OBJECT_START[1] + dy, self.spec.rest_height + 0.0005]
-        return sapien.Pose(position, [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
 
     def parameters(self) -> dict[str, Any]:
         """The trial's parameters for ``/afford/trial``."""

@@ -16,6 +16,7 @@ import sapien
 
 from afford_data.errors import AffordError
 from afford_data.messages import NANOSECONDS
+from recorder import objects
 
 EPOCH_NS = 1_700_000_000 * NANOSECONDS
 """Log time of simulated time zero: a fixed epoch, so no stamp is ever 0 and reruns give equal stamps."""
@@ -38,7 +39,7 @@ class StageSpec:
     table_centre: tuple[float, float] = (0.15, 0.0)
     table_friction: tuple[float, float] = (0.40, 0.35)
     ambient: tuple[float, float, float] = (0.32, 0.32, 0.32)
-    sun_direction: tuple[float, float, float] = (0.35, 0.25, -1.0)
+    sun_direction: tuple[float, float, float] = (-0.35, 0.3, -1.0)
     sun_colour: tuple[float, float, float] = (1.1, 1.05, 1.0)
     shadows: bool = True
 
@@ -56,24 +57,36 @@ def check_renderer() -> None:
 
 
 @cache
-def wood_texture(width: int = 700, height: int = 500) -> np.ndarray:
-    """A laminate texture of planks along x with wavy grain, RGBA uint8 (always the same pixels)."""
+def wood_texture(width: int = 1400, height: int = 1000) -> np.ndarray:
+    """A laminate texture (1 mm per pixel on the default table): planks along x with wavy grain, each plank
+    its own shade, dark seams between them; RGBA uint8, the same pixels every time."""
     rng = np.random.default_rng(2009)
     v, u = np.mgrid[0:height, 0:width].astype(np.float64)
-    planks = 6
-    plank = np.minimum((v * planks / height).astype(int), planks - 1)
+    planks = 7  # odd, so the centre line (the push line) runs along the middle of a plank
+    position = v * planks / height
+    plank = np.minimum(position.astype(int), planks - 1)
     phase = rng.uniform(0, 2 * np.pi, planks)[plank]
-    tint = rng.uniform(-0.06, 0.06, planks)[plank]
-    wave = 2.5 * np.sin(u / width * 2 * np.pi * rng.uniform(1.5, 3.0) + phase)
-    grain = np.sin((v + wave + 0.3 * np.sin(u / 17.0 + phase)) * 2 * np.pi / 7.0 + phase)
-    fine = rng.normal(0.0, 0.03, (height, width))
-    light, dark = np.array([0.70, 0.52, 0.33]), np.array([0.52, 0.36, 0.21])
-    mix = np.clip(0.5 + 0.35 * grain + fine, 0, 1)[..., None]
+    tint = rng.uniform(-0.05, 0.05, planks)[plank]
+    wave = 6.0 * np.sin(u / width * 2 * np.pi * 2.0 + phase) + 2.0 * np.sin(u / 90.0 + 2 * phase)
+    grain = np.sin((v + wave) * 2 * np.pi / 9.0 + phase) + 0.5 * np.sin((v + 0.7 * wave) * 2 * np.pi / 3.3)
+    streaks = rng.normal(0.0, 1.0, (height, 1)) * 0.04 + rng.normal(0.0, 0.025, (height, width))
+    light, dark = np.array([0.72, 0.54, 0.35]), np.array([0.55, 0.39, 0.23])
+    mix = np.clip(0.5 + 0.22 * grain + streaks, 0, 1)[..., None]
     rgb = light + (dark - light) * mix + tint[..., None]
-    seams = (np.abs(v * planks / height - np.round(v * planks / height)) * height / planks) < 1.0
-    rgb[seams] *= 0.6
+    seams = np.abs(position - np.round(position)) * height / planks < 1.0
+    rgb[seams] *= 0.55
     rgba = np.concatenate([np.clip(rgb, 0, 1) * 255, np.full((height, width, 1), 255.0)], axis=-1)
     return rgba.round().astype(np.uint8)
+
+
+def placement(position: tuple[float, float, float], yaw: float, rng: np.random.Generator, *,
+              position_sigma: float, yaw_sigma_deg: float) -> sapien.Pose:
+    """A pose near ``position`` turned ``yaw`` (radians) about z, with Gaussian noise in x, y and yaw drawn
+    from ``rng`` (x and y first, then yaw)."""
+    dx, dy = rng.normal(0.0, position_sigma, 2)
+    turn = yaw + np.deg2rad(rng.normal(0.0, yaw_sigma_deg))
+    quaternion = [np.cos(turn / 2), 0.0, 0.0, np.sin(turn / 2)]
+    return sapien.Pose([position[0] + dx, position[1] + dy, position[2]], quaternion)
 
 
 class Stage:
@@ -129,6 +142,14 @@ class Stage:
     def to_table(self, position_world: np.ndarray) -> np.ndarray:
         """A world position in table-frame coordinates."""
         return np.asarray(position_world, dtype=np.float64) - self.table_pose.p
+
+    def add_object(self, spec: objects.ObjectSpec, pose_table: sapien.Pose) -> sapien.Entity:
+        """Build ``spec`` at ``pose_table`` (table frame), with rolling resistance when it has any."""
+        entity = objects.build(self.scene, spec, render=self.render)
+        entity.set_pose(sapien.Pose(self.to_world(pose_table.p), pose_table.q))
+        if spec.rolling_resistance > 0.0:
+            self.before_step.append(objects.RollingResistance(entity, spec, self.spec.timestep).apply)
+        return entity
 
     def _build_table(self) -> sapien.Entity:
         spec = self.spec

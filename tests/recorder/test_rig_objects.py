@@ -8,17 +8,15 @@ import sapien
 
 from recorder import objects
 from recorder.objects import Part
-from recorder.scene import Stage
+from recorder.scene import Stage, placement
 
 
 def test_every_library_object_builds_and_rests_on_the_table() -> None:
     stage = Stage(render=False)
     built = []
     for index, spec in enumerate(objects.library().values()):
-        entity = objects.build(stage.scene, spec, render=False)
-        entity.set_pose(sapien.Pose(stage.to_world((-0.4 + 0.25 * (index % 5), -0.3 + 0.3 * (index // 5),
-                                                    spec.rest_height + 0.001))))
-        built.append((entity, spec))
+        position = (-0.4 + 0.25 * (index % 5), -0.3 + 0.3 * (index // 5), spec.rest_height + 0.001)
+        built.append((stage.add_object(spec, sapien.Pose(position)), spec))
     for _ in range(stage.steps_for(1.0)):
         stage.step()
     for entity, spec in built:
@@ -60,3 +58,28 @@ def test_lowest_point_follows_orientation() -> None:
 def test_unknown_object_is_a_clear_input_error() -> None:
     with pytest.raises(objects.UnknownObject, match="unknown object id 'teapot'; known objects: book"):
         objects.get("teapot")
+
+
+def test_placement_noise_is_seeded_and_small() -> None:
+    poses = [placement((0.1, 0.0, 0.02), 0.5, np.random.default_rng(seed), position_sigma=0.003, yaw_sigma_deg=2.0)
+             for seed in (1, 1, 2)]
+    assert np.array_equal(poses[0].p, poses[1].p) and not np.array_equal(poses[0].p, poses[2].p)
+    for pose in poses:
+        assert np.linalg.norm(pose.p[:2] - [0.1, 0.0]) < 0.015 and pose.p[2] == pytest.approx(0.02)
+        yaw = 2 * np.arctan2(pose.q[3], pose.q[0])
+        assert abs(yaw - 0.5) < np.deg2rad(8)
+
+
+def test_rolling_resistance_brings_a_rolling_can_to_rest() -> None:
+    stage = Stage(render=False)
+    can = objects.get("pepsi_can")
+    entity = stage.add_object(can, sapien.Pose([0.0, 0.0, can.rest_height]))
+    body = objects.body_of(entity)
+    body.linear_velocity = [0.15, 0.0, 0.0]
+    body.angular_velocity = [0.0, 0.15 / can.rest_height, 0.0]
+    for _ in range(stage.steps_for(8.0)):
+        stage.step()
+    assert np.linalg.norm(body.linear_velocity) < 1e-3
+    # v² / (2 a) with a = c g m r² / (I + m r²) = c g / 1.5 for a solid cylinder
+    expected = 0.15**2 / (2 * can.rolling_resistance * objects.GRAVITY / 1.5)
+    assert entity.pose.p[0] == pytest.approx(expected, rel=0.1)

@@ -2,7 +2,7 @@
 
 The tracker's image positions are projected onto the horizontal plane through the object's centre (the
 table plane raised by half the object's height) with the camera's intrinsics and its pose in the table
-frame. The track is smoothed (a Gaussian over time, edges replicated) before distances and velocities are
+frame. The track is smoothed (a Gaussian over time) before distances and velocities are
 taken, so tracker jitter does not add up into the path length.
 """
 
@@ -27,11 +27,14 @@ def table_track(pixels: np.ndarray, camera_matrix: np.ndarray, table_from_camera
 
 
 def smooth(track: np.ndarray, sigma_frames: float = 2.0) -> np.ndarray:
-    """An (N, 2) track smoothed over time by a Gaussian of ``sigma_frames`` (OpenCV, edges replicated)."""
-    size = 2 * int(np.ceil(3 * sigma_frames)) + 1
-    column = np.ascontiguousarray(track, dtype=np.float64).reshape(-1, 1, 2)
-    blurred = cv2.GaussianBlur(column, (1, size), sigmaX=0.0, sigmaY=sigma_frames, borderType=cv2.BORDER_REPLICATE)
-    return blurred.reshape(-1, 2)
+    """An (N, 2) track smoothed over time by a Gaussian of ``sigma_frames`` (OpenCV). The ends are padded
+    by point reflection, so a track that is still moving at an end keeps its trend there."""
+    radius = int(np.ceil(3 * sigma_frames))
+    pad = min(radius, len(track) - 1)
+    padded = np.pad(np.asarray(track, dtype=np.float64), ((pad, pad), (0, 0)), mode="reflect", reflect_type="odd")
+    blurred = cv2.GaussianBlur(padded.reshape(-1, 1, 2), (1, 2 * radius + 1), sigmaX=0.0, sigmaY=sigma_frames,
+                               borderType=cv2.BORDER_REPLICATE)
+    return blurred.reshape(-1, 2)[pad:len(padded) - pad]
 
 
 def motion_features(times_s: np.ndarray, track: np.ndarray, start: int) -> dict[str, float]:

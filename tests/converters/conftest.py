@@ -244,6 +244,42 @@ def push_positions(frames: int, still: int, rolling: bool) -> np.ndarray:
     return np.array(positions)
 
 
+@dataclass(frozen=True)
+class EllipseVideo:
+    frames: list[np.ndarray]
+    centres: np.ndarray
+    axes: tuple[float, float]
+
+
+def make_ellipse_video(seed: int = 0, frames: int = 60, still: int = 10, rolling: bool = True) -> EllipseVideo:
+    """A blue ellipse on a wood-like texture, at rest, then pushed down the image by a grey bar and either
+    rolling on (a stripe pattern turning on it) or stopping soon."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    v, u = np.mgrid[0:HEIGHT, 0:WIDTH]
+    grain = np.sin(u * 0.35 + 3 * np.sin(v * 0.05)) * 25
+    background = np.clip(np.stack([150 + grain, 115 + 0.8 * grain, 80 + 0.5 * grain], -1), 0, 255)
+    axes, centre = (22.0, 14.0), np.array([WIDTH * 0.5, HEIGHT * 0.3])
+    speed = np.array([0.0, 2.2 if rolling else 1.4])
+    images, centres = [], []
+    for index in range(frames):
+        if index >= still:
+            centre = centre + speed * (0.985 if rolling else 0.9) ** (index - still)
+        image = background.copy()
+        colour = np.array([40.0, 90.0, 210.0])
+        inside = np.zeros((HEIGHT, WIDTH), np.uint8)
+        cv2.ellipse(inside, (round(centre[0]), round(centre[1])), (round(axes[0]), round(axes[1])), 0, 0, 360, 1, -1)
+        turn = index * 2 if rolling and index >= still else 0
+        stripes = ((v + turn) // 5 % 2)[..., None] * 0.25 + 0.75
+        image = np.where(inside[..., None] > 0, colour * stripes, image)
+        tip = centre[1] - axes[1] - 2 if index >= still else centre[1] - axes[1] - 40 + 38 * index / still
+        cv2.rectangle(image, (round(centre[0]) - 10, 0), (round(centre[0]) + 10, round(tip)), (128, 128, 128), -1)
+        images.append(np.clip(image + rng.normal(0, 3, image.shape), 0, 255).astype(np.uint8))
+        centres.append(centre.copy())
+    return EllipseVideo(images, np.array(centres), axes)
+
+
 # --- synthetic trial MCAP ---------------------------------------------------------------------------
 
 
@@ -336,3 +372,74 @@ def synthetic_session(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, l
     truths = [write_synthetic_trial(directory / f"trial-{index:05d}.mcap", kind, seed=index, trial_index=index)
               for index, kind in enumerate(["box", "cylinder", "box", "cylinder"])]
     return directory, truths
+
+
+@pytest.fixture(scope="session")
+def synthetic_trial():
+    """``write_synthetic_trial(path, kind, seed=..., trial_index=..., ...)`` → SyntheticTruth."""
+    return write_synthetic_trial
+
+
+@pytest.fixture(scope="session")
+def range_scene():
+    """``range_scene(kind, seed)`` → RangeScene: a stereo-like capture of a ``box`` or ``cylinder``."""
+    return lambda kind, seed=0: stereo_capture(random_body(kind, np.random.default_rng(seed)),
+                                               np.random.default_rng(seed + 1000))
+
+
+# --- a recorded quick session (SAPIEN), shared by the ground-truth tests ------------------------------
+
+
+@dataclass(frozen=True)
+class RecordedTruth:
+    """What ``/groundtruth/…`` says about one trial."""
+
+    stereo_mask: np.ndarray
+    centres_px: dict[int, tuple[float, float]]
+    """Centroid of the object's mask per video frame time."""
+    final_xy: np.ndarray
+    """The object's last position in the table frame."""
+
+
+def recorded_truth(bag) -> RecordedTruth:
+    from converters.perception.geometry import TransformTree, pose_matrix
+
+    tree = TransformTree()
+    for _, _, message in bag.messages(["/tf_static"]):
+        tree.add_message(message)
+    stereo_mask = next(bag.images("/groundtruth/stereo/mask"))[1] > 0
+    centres = {}
+    for time_ns, mask in bag.images("/groundtruth/camera/color/mask"):
+        rows, cols = np.nonzero(mask)
+        centres[time_ns] = (float(cols.mean()), float(rows.mean())) if len(rows) else (np.nan, np.nan)
+    *_, (_, _, last) = bag.messages(["/groundtruth/objects"])
+    final = (tree.lookup("table", "world") @ pose_matrix(last.pose))[:2, 3]
+    return RecordedTruth(stereo_mask, centres, final)
+
+
+@pytest.fixture(scope="session")
+def quick_session(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One quick ridge2009 session (all eight objects, one push each) recorded in the simulator."""
+    recorder = pytest.importorskip("recorder.ridge2009")
+    return recorder.record_session(tmp_path_factory.mktemp("ridge2009") / "quick", quick=True, seed=0)
+
+
+@pytest.fixture(scope="session")
+def quick_results(quick_session: Path) -> list[tuple[Path, object, RecordedTruth]]:
+    """(trial file, TrialAnalysis, RecordedTruth) of every trial of the quick session."""
+    from afford_data.reader import open_bag
+    from converters import ridge2009
+    from converters.pipeline import trial_windows
+
+    results = []
+    for path in sorted(quick_session.glob("trial-*.mcap")):
+        with open_bag(path) as bag:
+            (window,) = trial_windows(bag)
+            results.append((path, ridge2009.analyse_trial(bag, window), recorded_truth(bag)))
+    return results
+
+
+@pytest.fixture(scope="session")
+def ellipse_video():
+    """``ellipse_video(seed=0, frames=60, still=10, rolling=True)`` → EllipseVideo."""
+    return make_ellipse_video

@@ -55,6 +55,7 @@ TABLE_FRAME = "table"
 DEFAULT_FRAME = "camera_left_optical"
 """The eye's optical frame, assumed when an image's header names none."""
 OFFSETS_CM = tuple(range(-5, 6))
+CAPTURE_PHASES = ("tool_view", "pre_capture", "post_capture")
 EFFECT_COLUMNS = MAR2015.view_columns("effect")
 
 
@@ -203,7 +204,8 @@ class _Roles:
 
 
 def _roles(events: list[tuple[int, Any]], captures: list[Capture]) -> _Roles:
-    """Sort the images by the latest phase event at or before each."""
+    """Sort the images by the latest phase event at or before each (of events at the same time, a capture
+    phase: an action may start at the instant of its capture)."""
     times = [log_time for log_time, _ in events]
     roles = _Roles()
     labels = _pull_labels(events)
@@ -211,6 +213,8 @@ def _roles(events: list[tuple[int, Any]], captures: list[Capture]) -> _Roles:
         at = int(np.searchsorted(times, capture.log_time, side="right")) - 1
         if at < 0:
             continue
+        while at > 0 and times[at - 1] == times[at] and events[at][1].phase not in CAPTURE_PHASES:
+            at -= 1
         phase = events[at][1].phase
         if phase == "tool_view":
             roles.tool_view = roles.tool_view or capture

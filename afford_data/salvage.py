@@ -359,13 +359,13 @@ def _walk(stream: BinaryIO, result: McapScan) -> None:
             pos = _resync(stream, result, Damage(pos, 0, f"{_NAMES[opcode]} record at byte {pos} runs past "
                                                          f"the end of the file ({size} bytes)", _NAMES[opcode]))
             continue
-        if opcode == OP_DATA_END:
+        if opcode == OP_DATA_END and length == 4:
             result.data_end_offset = pos
             result.data_section_crc = struct.unpack("<I", stream.read(4))[0]
             return
-        if opcode == OP_FOOTER:
+        if opcode == OP_FOOTER and end + len(MAGIC) == size:
             return
-        if not _take_record(stream, result, opcode, pos, length):
+        if opcode in (OP_DATA_END, OP_FOOTER) or not _take_record(stream, result, opcode, pos, length):
             pos = _resync(stream, result, Damage(pos, 0, f"malformed {_NAMES[opcode]} record at byte {pos}",
                                                  _NAMES[opcode]))
             continue

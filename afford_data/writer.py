@@ -93,6 +93,8 @@ class RecordingWriter:
             raise ValueError(f"compression must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
         if chunk_size <= 0 or flush_interval_ns <= 0:
             raise ValueError("chunk_size and flush_interval_ns must be positive")
+        for name, data in (metadata or {}).items():
+            _check_metadata(name, data)
         self.path = Path(path)
         self.part_path = part_path(self.path)
         self._flush_interval_ns = flush_interval_ns
@@ -153,9 +155,7 @@ class RecordingWriter:
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Write an MCAP metadata record ``name`` holding string keys and values."""
-        bad = [key for key, value in data.items() if not isinstance(key, str) or not isinstance(value, str)]
-        if bad:
-            raise TypeError(f"metadata {name!r} must map str to str; offending keys: {bad}")
+        _check_metadata(name, data)
         with self._critical():
             self._mcap.add_metadata(name, dict(data))
 
@@ -225,6 +225,12 @@ class RecordingWriter:
             self._sink.patch(data_end + _DATA_END_CRC_OFFSET, struct.pack("<I", crc))
         finally:
             self._sink.close()
+
+
+def _check_metadata(name: str, data: Mapping[str, str]) -> None:
+    bad = [key for key, value in data.items() if not isinstance(key, str) or not isinstance(value, str)]
+    if bad or not isinstance(name, str):
+        raise TypeError(f"metadata {name!r} must be named by a str and map str to str; offending keys: {bad}")
 
 
 @contextmanager

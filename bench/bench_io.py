@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -157,14 +158,21 @@ def bench_reader(folder: Path, count: int, rounds: int) -> dict[str, Any]:
     return results
 
 
+# Peak RSS of the reading process alone: VmHWM is per address space, whereas ru_maxrss on Linux keeps the
+# high-water mark of the forking parent across exec.
 PEAK_SCRIPT = """
 import resource, sys
+from pathlib import Path
 from afford_data import messages as m
 from afford_data.reader import open_bag
 with open_bag(sys.argv[1]) as bag:
     for _, _, message in bag.messages():
         m.array_from_image(message)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+status = Path("/proc/self/status")
+if status.exists():
+    print(next(int(line.split()[1]) for line in status.read_text().splitlines() if line.startswith("VmHWM:")) * 1024)
+else:
+    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """
 
 
@@ -211,6 +219,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench-io-", dir=memory_folder) as fast, \
             tempfile.TemporaryDirectory(prefix="bench-io-") as disk:
         results = {"quick": args.quick, "throughput_folder": str(Path(fast).parent),
+                   "load_average_before": round(os.getloadavg()[0], 2),
                    "writer": bench_writer(Path(fast), count, rounds),
                    "reader": bench_reader(Path(fast), count, rounds), "memory": bench_memory(Path(disk), small_mb)}
     for name in ("writer", "reader"):
@@ -227,6 +236,9 @@ def main() -> int:
         "reader": results["reader"]["ratio"] >= TARGETS["reader"],
         "memory": memory["ratio"] <= TARGETS["memory"],
     }
+    results["load_average_after"] = round(os.getloadavg()[0], 2)
+    print(f"load average {results['load_average_before']} before, {results['load_average_after']} after "
+          f"({os.cpu_count()} CPUs); ratios are medians of paired runs")
     results["targets"] = TARGETS
     results["met"] = verdicts
     for name, ok in verdicts.items():

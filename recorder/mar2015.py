@@ -1,0 +1,546 @@
+"""mar2015: the tool-pulling experiment of Mar, Tikhanoff, Metta & Natale (ICRA 2015), sections II-A to II-C.
+
+A hand holds one of seven tools (:mod:`recorder.tools`: ``stick``, ``hook``, ``crook``, ``double_hook``,
+``rake``, ``fork``, ``blade``) in one of three grasps (``left``, ``front``, ``right``): 21 tool-poses. The
+hand and its tool are one kinematic body (:mod:`recorder.hand`); the robot's eye is a camera in its head at
+the near edge of the table. A trial is one affordance vector:
+
+1. **Tool view.** The hand brings the tool before the eye in a view pose whose position and orientation are
+   randomised a little (seeded), the eye turns to it and captures one image; the hand centre and the
+   tooltip (known from the kinematics) are published in the eye's optical frame.
+2. **Eleven pulls**, approach offsets −5 … +5 cm in 1 cm steps (+ is to the robot's left). For each, the eye
+   (turned back to the table) captures the cube; the hand moves the tooltip 10 cm above the point 3 cm
+   behind the cube's tracked position (the true one with 2 mm tracker noise) plus the offset, lowers it to
+   just above the table (stopping on top of the cube where a part of the tool would come down on it),
+   drags it 20 cm towards the robot, lifts it and moves back out of sight. When the cube has come to rest
+   the eye captures it again, and the cube is put back near its home position.
+
+Only the tool view and the before/after cube images are rendered; physics runs unrendered in between. The
+effect of a pull is the cube's planar displacement (spec §6.1), measured by the converter from the images.
+
+Geometry (metres, ``table`` frame: origin at the workspace centre on the table surface, z up, x away from
+the robot, y to its left): eye at (-0.50, 0, 0.40); cube (4 cm, 50 g) home at (0, 0) plus 1 cm seeded
+jitter per trial; the hand rests at (-0.30, -0.45, 0.50), out of the eye's view.
+
+Topics (``camera_left_optical`` is the eye's optical frame, which moves as the head turns; types written
+without the ``/msg/`` of their full names):
+
+| topic | type | when | notes |
+|---|---|---|---|
+| ``/afford/trial`` | afford_msgs/TrialEvent | phase changes | trial_start, tool_view, then per pull pre_capture, |
+| | | | action_start, action_end, post_capture; trial_end |
+| ``/tf_static`` | tf2_msgs/TFMessage | once, latched | ``world`` → ``table``; ``hand`` → ``tooltip`` |
+| ``/tf`` | tf2_msgs/TFMessage | 30 Hz and each capture | ``world`` → ``hand``; at captures also |
+| | | | ``world`` → ``camera_left_optical`` |
+| ``/camera/left/image_raw`` | sensor_msgs/Image rgb8 | tool view, before and after each pull | the eye |
+| ``/camera/left/camera_info`` | sensor_msgs/CameraInfo | with each image | |
+| ``/hand/pose`` | geometry_msgs/PoseStamped | with the tool view | hand centre in ``camera_left_optical`` |
+| ``/tool/tooltip`` | geometry_msgs/PoseStamped | with the tool view | tooltip (tool frame) in ``camera_left_optical`` |
+| ``/groundtruth/cube`` | afford_msgs/ObjectState | 30 Hz and each capture | pose and twist in ``world`` |
+| ``/groundtruth/camera/left/mask`` | sensor_msgs/Image mono8 | with each image | 255 on the tool (tool view) or |
+| | | | the cube (cube images) |
+
+The ``parameters_json`` of every TrialEvent holds the tool (and its description), the pose, ``tool_pose``,
+the eleven offsets (m), the cube's size and home (table frame), the behind and drag distances, the pull
+speed and the image size; the events of a pull add ``pull`` (0 … 10) and ``offset_m``.
+
+Default session: 7 tools × 3 poses × 20 trials = 420 trials, interleaved (trial ``i`` is tool-pose
+``i mod 21``, tool-major). ``--quick``: ``stick``, ``hook`` and ``rake`` in all three poses once, 320×240.
+
+The closed loop uses :func:`perform_pull`: one pull of a tool-pose from a chosen offset on a fresh,
+unrendered stage, returning the cube's displacement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import sapien
+
+from afford_data import messages
+from afford_data.errors import InputError
+from afford_data.writer import RecordingWriter
+from recorder import objects, tools
+from recorder.hand import Hand
+from recorder.scene import Stage, StageSpec
+from recorder.sensors import Camera, CameraSpec
+from recorder.session import TrialTask, run_session
+
+PROTOCOL = "mar2015"
+OFFSETS_M: tuple[float, ...] = tuple(round(cm / 100.0, 2) for cm in range(-5, 6))
+"""The eleven lateral approach offsets of a trial (m; + is to the robot's left)."""
+TOOL_NAMES: tuple[str, ...] = tuple(tools.TOOLS)
+POSE_NAMES: tuple[str, ...] = tuple(tools.POSES)
+QUICK_TOOLS = ("stick", "hook", "rake")
+CUBE_SIZE, CUBE_MASS, CUBE_FRICTION = 0.04, 0.05, (0.50, 0.40)
+CUBE_COLOUR = (0.12, 0.62, 0.18)
+CUBE_HOME = (0.0, 0.0)
+CUBE_JITTER, CUBE_YAW_DEG = 0.01, 5.0
+"""Per-trial placement noise of the cube home: position sigma (m) and yaw sigma (degrees)."""
+PUT_BACK_JITTER, PUT_BACK_YAW_DEG = 0.003, 3.0
+TRACKER_NOISE = 0.002
+"""Sigma (m) of the tracked cube position the approach aims at."""
+BEHIND, DRAG, APPROACH_HEIGHT = 0.03, 0.20, 0.10
+TOOLTIP_HEIGHT = 0.003 + tools.HEIGHT / 2
+"""Tooltip height above the table while pulling: the end-effector's bars clear the table by 3 mm."""
+STOP_GAP = 0.002
+"""The lowering stops when the tool comes this close (m) to the cube."""
+TRANSIT_SPEED, LOWER_SPEED, LIFT_SPEED = 0.5, 0.08, 0.15
+SETTLE_S, REST_SPEED, REST_SPIN, REST_S, MAX_WAIT_S = 0.2, 0.002, 0.05, 0.1, 1.5
+STATE_RATE = 30
+EYE = (-0.50, 0.0, 0.40)
+TABLE_GAZE = (-0.08, 0.0, 0.0)
+FOVX_DEG = 60.0
+REST = (-0.30, -0.45, 0.50)
+"""Hand centre between actions (table frame): to the robot's right, above and out of the eye's view."""
+VIEW_DISTANCE, VIEW_ELEVATION_DEG, VIEW_TILT_DEG, VIEW_TURN_DEG = 0.36, 35.0, 55.0, 30.0
+"""Tool view: the tool's middle this far from the eye, that much above the horizon; the handle at that angle
+to the gaze (the hand nearer the eye), the front-grasp end-effector turned that much from the gaze."""
+VIEW_JITTER, VIEW_JITTER_DEG = 0.015, 4.0
+FRAMES = {"table": "table", "eye": "camera_left_optical", "hand": "hand", "tooltip": "tooltip"}
+
+
+@dataclass(frozen=True)
+class Config:
+    """What a session varies: tools, poses, trials per tool-pose, image size, pull speed (m/s)."""
+
+    tools: tuple[str, ...] = TOOL_NAMES
+    poses: tuple[str, ...] = POSE_NAMES
+    trials_per_pose: int = 20
+    resolution: tuple[int, int] = (640, 480)
+    pull_speed: float = 0.15
+    compression: str = "zstd"
+
+    @property
+    def tool_poses(self) -> list[tuple[str, str]]:
+        """Every (tool, pose), tool-major."""
+        return [(tool, pose) for tool in self.tools for pose in self.poses]
+
+    @property
+    def trials(self) -> int:
+        """Trials in the session."""
+        return len(self.tool_poses) * self.trials_per_pose
+
+    def trial(self, index: int) -> tuple[str, str, int]:
+        """(tool, pose, repetition) of trial ``index``: tool-poses interleaved, so any prefix covers them all."""
+        tool, pose = self.tool_poses[index % len(self.tool_poses)]
+        return tool, pose, index // len(self.tool_poses)
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-able dict (the form stored in session.json and passed to trials)."""
+        return json.loads(json.dumps(asdict(self)))
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Config:
+        """The inverse of :meth:`to_json`."""
+        return cls(**{**data, "tools": tuple(data["tools"]), "poses": tuple(data["poses"]),
+                      "resolution": tuple(data["resolution"])})
+
+    def validate(self) -> Config:
+        """This config, or InputError naming what is wrong."""
+        for name, values in (("--tools", self.tools), ("--poses", self.poses)):
+            if not values:
+                raise InputError(f"{name} needs at least one name")
+            if len(set(values)) != len(values):
+                raise InputError(f"{name} lists a name twice: {','.join(values)}")
+        for tool in self.tools:
+            tools.get(tool)
+        for pose in self.poses:
+            tools.grasp_yaw(pose)
+        if self.trials_per_pose < 1:
+            raise InputError(f"--trials-per-pose must be at least 1, got {self.trials_per_pose}")
+        width, height = self.resolution
+        if not (64 <= width <= 4096 and 48 <= height <= 4096):
+            raise InputError(f"--resolution must be between 64x48 and 4096x4096, got {width}x{height}")
+        if not 0.02 <= self.pull_speed <= 0.5:
+            raise InputError(f"--pull-speed must be between 0.02 and 0.5 m/s, got {self.pull_speed}")
+        return self
+
+
+DEFAULT = Config()
+QUICK = Config(tools=QUICK_TOOLS, trials_per_pose=1, resolution=(320, 240))
+"""Three tools in all three poses once, small images: tests and the demo."""
+
+
+# --- command line ------------------------------------------------------------------------------------
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The protocol's options of ``afford record mar2015``."""
+    group = parser.add_argument_group("mar2015 options")
+    group.add_argument("--tools", help=f"comma-separated tools (default all: {','.join(tools.TOOLS)}; "
+                                       f"--quick {','.join(QUICK_TOOLS)})")
+    group.add_argument("--poses", help=f"comma-separated grasps (default all: {','.join(tools.POSES)})")
+    group.add_argument("--trials-per-pose", type=int, help="trials (affordance vectors) per tool-pose "
+                                                           "(default 20, --quick 1)")
+    group.add_argument("--resolution", help="eye image size WxH (default 640x480, --quick 320x240)")
+    group.add_argument("--pull-speed", type=float, help="drag speed in m/s (default 0.15)")
+
+
+def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None,
+                poses: str | Sequence[str] | None = None, trials_per_pose: int | None = None,
+                resolution: str | tuple[int, int] | None = None, pull_speed: float | None = None) -> Config:
+    """The session config from the protocol options (None = the default, or the --quick default)."""
+    config = QUICK if quick else DEFAULT
+    changes: dict[str, Any] = {}
+    if tools is not None:
+        changes["tools"] = _names(tools)
+    if poses is not None:
+        changes["poses"] = _names(poses)
+    if trials_per_pose is not None:
+        changes["trials_per_pose"] = int(trials_per_pose)
+    if resolution is not None:
+        changes["resolution"] = _parse_resolution(resolution) if isinstance(resolution, str) else tuple(resolution)
+    if pull_speed is not None:
+        changes["pull_speed"] = float(pull_speed)
+    return replace(config, **changes).validate()
+
+
+def record_session(out: Path, *, seed: int = 0, workers: int = 1, executor: str = "local",
+                   address: str | None = None, quick: bool = False, **options: Any) -> Path:
+    """Record (or resume) a mar2015 session into ``out``; returns the session directory."""
+    if executor not in ("local", "ray"):
+        raise InputError(f"--executor must be 'local' or 'ray', got {executor!r}")
+    try:
+        config = make_config(quick=quick, **options)
+    except TypeError as error:
+        raise InputError(f"mar2015: {error}") from None
+    return run_session(Path(out), PROTOCOL, config.to_json(), config.trials, seed=seed, workers=workers,
+                       executor=executor, address=address)
+
+
+def _names(value: str | Sequence[str]) -> tuple[str, ...]:
+    names = value.split(",") if isinstance(value, str) else list(value)
+    return tuple(name.strip() for name in names if name.strip())
+
+
+def _parse_resolution(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--resolution must look like 640x480, got {text!r}") from None
+    return width, height
+
+
+# --- the experiment ----------------------------------------------------------------------------------
+
+
+class Observer(Protocol):
+    """What watches a trial: told of every phase and called after every physics step."""
+
+    def event(self, trial: Trial, phase: str) -> None: ...
+
+    def stepped(self, trial: Trial) -> None: ...
+
+
+class Unobserved:
+    """An observer that watches nothing (the closed loop's pulls)."""
+
+    def event(self, trial: Trial, phase: str) -> None:
+        """Ignore the phase."""
+
+    def stepped(self, trial: Trial) -> None:
+        """Ignore the step."""
+
+
+def eye_camera(config: Config) -> CameraSpec:
+    """The robot's left eye, in its head at the near edge of the table, looking at the workspace."""
+    width, height = config.resolution
+    return CameraSpec("eye", FRAMES["eye"], width, height, fovx_deg=FOVX_DEG, eye=EYE, target=TABLE_GAZE)
+
+
+class Trial:
+    """One tool-pose on a fresh stage: a tool view and pulls; ``render=False`` runs the physics alone."""
+
+    def __init__(self, config: Config, tool: str, pose: str, seed: int, *, render: bool = True) -> None:
+        self.config = config
+        self.tool = tools.get(tool)
+        self.pose = pose
+        self.rng = np.random.default_rng(seed)
+        self.stage = Stage(StageSpec(), render=render)
+        self.cube_spec = cube_spec()
+        self.cube = objects.build(self.stage.scene, self.cube_spec, render=render)
+        self.cube_body = objects.body_of(self.cube)
+        self.home = self._placement(CUBE_HOME, CUBE_JITTER, CUBE_YAW_DEG)
+        self._put_cube(self.home)
+        self.hand = Hand(self.stage, self.tool, pose, render=render)
+        self.hand.place(sapien.Pose(list(self.stage.to_world(REST))))
+        self.eye = Camera(self.stage, eye_camera(config)) if render else None
+        self.phase = "trial_start"
+        self.pull_index: int | None = None
+        self.offset: float | None = None
+        self.displacements: list[float] = []
+
+    # --- parameters ---------------------------------------------------------------------------------
+
+    def parameters(self) -> dict[str, Any]:
+        """The trial's parameters for ``/afford/trial``."""
+        return {
+            "tool": self.tool.name, "tool_description": self.tool.description, "pose": self.pose,
+            "tool_pose": f"{self.tool.name}/{self.pose}", "offsets_m": list(OFFSETS_M),
+            "cube": {"size": CUBE_SIZE, "home": np.round(self.home.p, 6).tolist(), "frame": FRAMES["table"]},
+            "behind_m": BEHIND, "drag_m": DRAG, "pull_speed": self.config.pull_speed,
+            "tooltip_in_hand": list(tools.TOOLTIP_IN_HAND),
+            "image": {"width": self.config.resolution[0], "height": self.config.resolution[1]},
+        }
+
+    # --- the protocol -------------------------------------------------------------------------------
+
+    def run(self, observer: Observer) -> None:
+        """The tool view, then the eleven pulls; ``observer`` sees every phase and step."""
+        self._enter("trial_start", observer)
+        self.settle(observer)
+        self.view_tool(observer)
+        for index, offset in enumerate(OFFSETS_M):
+            self.pull(index, offset, observer)
+        self.pull_index = self.offset = None
+        self._enter("trial_end", observer)
+
+    def settle(self, observer: Observer) -> None:
+        """Let the cube settle onto the table."""
+        self._steps(self.stage.steps_for(SETTLE_S), observer)
+
+    def view_tool(self, observer: Observer) -> None:
+        """Bring the tool before the eye in a randomised view pose, look at it, and back to rest."""
+        hand_pose = self.view_pose()
+        self.hand.move_to(hand_pose, TRANSIT_SPEED)
+        self._until(lambda: self.hand.idle, observer)
+        if self.eye is not None:
+            middle = (self.hand.pose.p + self.hand.tooltip_pose().p) / 2
+            self.eye.aim(EYE, self.stage.to_table(middle))
+        self._enter("tool_view", observer)
+        if self.eye is not None:
+            self.eye.aim(EYE, TABLE_GAZE)
+        self.hand.move_to(self._rest(), TRANSIT_SPEED)
+        self._until(lambda: self.hand.idle, observer)
+
+    def view_pose(self) -> sapien.Pose:
+        """The hand pose of the tool view (world), randomised with the trial's generator."""
+        elevation = np.deg2rad(VIEW_ELEVATION_DEG)
+        gaze = np.array([np.cos(elevation), 0.0, np.sin(elevation)])
+        up = np.array([-np.sin(elevation), 0.0, np.cos(elevation)])
+        tilt = np.deg2rad(VIEW_TILT_DEG)
+        handle = -np.cos(tilt) * gaze + np.sin(tilt) * up  # tooltip → hand, leaning towards the eye
+        across = gaze - (gaze @ handle) * handle
+        pointing = _rotate(across / np.linalg.norm(across), handle, np.deg2rad(VIEW_TURN_DEG))
+        rotation = np.column_stack([pointing, np.cross(handle, pointing), handle])
+        jitter = _random_rotation(self.rng, np.deg2rad(VIEW_JITTER_DEG))
+        rotation = jitter @ rotation
+        middle = np.asarray(EYE) + VIEW_DISTANCE * gaze + self.rng.normal(0.0, VIEW_JITTER, 3)
+        hand = middle + rotation @ np.array([0.0, 0.0, tools.GRIP / 2])
+        matrix = np.eye(4)
+        matrix[:3, :3], matrix[:3, 3] = rotation, self.stage.to_world(hand)
+        return sapien.Pose(matrix)
+
+    def pull(self, index: int, offset: float, observer: Observer) -> float:
+        """One pull from lateral ``offset`` (m); returns the cube's planar displacement (simulator truth)."""
+        self.pull_index, self.offset = index, offset
+        self._enter("pre_capture", observer)
+        before = self.cube.pose.p.copy()
+        tracked = self.stage.to_table(before)[:2] + self.rng.normal(0.0, TRACKER_NOISE, 2)
+        target = self.stage.to_world([tracked[0] + BEHIND, tracked[1] + offset, TOOLTIP_HEIGHT])
+        self._enter("action_start", observer)
+        self.hand.move_to(self.hand.hand_for_tooltip(np.add(target, [0.0, 0.0, APPROACH_HEIGHT])), TRANSIT_SPEED)
+        self._until(lambda: self.hand.idle, observer)
+        self.hand.move_to(self.hand.hand_for_tooltip(target), LOWER_SPEED)
+        self._until(lambda: self.hand.idle or self.hand.comes_down_on(self.cube, STOP_GAP), observer)
+        self.hand.stop()
+        self.hand.move_to(sapien.Pose(list(self.hand.commanded.p - [DRAG, 0.0, 0.0])), self.config.pull_speed)
+        self.hand.move_to(sapien.Pose(list(self.hand.commanded.p - [DRAG, 0.0, -APPROACH_HEIGHT])), LIFT_SPEED)
+        self.hand.move_to(self._rest(), TRANSIT_SPEED)
+        self._until(lambda: self.hand.idle, observer)
+        self._enter("action_end", observer)
+        self._wait_for_rest(observer)
+        self._enter("post_capture", observer)
+        moved = self.cube.pose.p - before
+        displacement = float(np.hypot(moved[0], moved[1]))
+        self.displacements.append(displacement)
+        self._put_cube(self._placement(self.home.p[:2], PUT_BACK_JITTER, PUT_BACK_YAW_DEG))
+        self.settle(observer)
+        return displacement
+
+    # --- helpers ------------------------------------------------------------------------------------
+
+    def _rest(self) -> sapien.Pose:
+        return sapien.Pose(list(self.stage.to_world(REST)))
+
+    def _placement(self, centre: Sequence[float], sigma: float, yaw_sigma_deg: float) -> sapien.Pose:
+        """A cube pose (table frame) near ``centre`` (x, y), a hair above the table so it settles onto it."""
+        dx, dy = self.rng.normal(0.0, sigma, 2)
+        yaw = np.deg2rad(self.rng.normal(0.0, yaw_sigma_deg))
+        position = [float(centre[0]) + dx, float(centre[1]) + dy, CUBE_SIZE / 2 + 0.0005]
+        return sapien.Pose(position, [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+
+    def _put_cube(self, pose_table: sapien.Pose) -> None:
+        self.cube.set_pose(sapien.Pose(list(self.stage.to_world(pose_table.p)), list(pose_table.q)))
+        self.cube_body.set_linear_velocity(np.zeros(3))
+        self.cube_body.set_angular_velocity(np.zeros(3))
+
+    def _cube_at_rest(self) -> bool:
+        if self.cube_body.is_sleeping:
+            return True
+        return (float(np.linalg.norm(self.cube_body.linear_velocity)) < REST_SPEED
+                and float(np.linalg.norm(self.cube_body.angular_velocity)) < REST_SPIN)
+
+    def _wait_for_rest(self, observer: Observer) -> None:
+        limit = self.stage.steps + self.stage.steps_for(MAX_WAIT_S)
+        still, needed = 0, self.stage.steps_for(REST_S)
+        while self.stage.steps < limit and still < needed:
+            self._steps(1, observer)
+            still = still + 1 if self._cube_at_rest() else 0
+
+    def _enter(self, phase: str, observer: Observer) -> None:
+        self.phase = phase
+        observer.event(self, phase)
+
+    def _steps(self, count: int, observer: Observer) -> None:
+        for _ in range(count):
+            self.stage.step()
+            observer.stepped(self)
+
+    def _until(self, done: Callable[[], bool], observer: Observer) -> None:
+        while not done():
+            self._steps(1, observer)
+
+
+def cube_spec() -> objects.ObjectSpec:
+    """The small cube of known size the tools pull."""
+    part = objects.Part(shape="box", colour=CUBE_COLOUR, size=(CUBE_SIZE,) * 3)
+    return objects.ObjectSpec(id="cube", mass=CUBE_MASS, static_friction=CUBE_FRICTION[0],
+                              dynamic_friction=CUBE_FRICTION[1], parts=(part,))
+
+
+def perform_pull(tool: str, pose: str, offset_m: float, seed: int, *, pull_speed: float = DEFAULT.pull_speed
+                 ) -> float:
+    """One pull of the closed loop: ``tool`` held in grasp ``pose`` approaches the cube ``offset_m`` metres
+    to its side (+ = the robot's left) and drags it; returns the cube's planar displacement (m).
+
+    The stage is fresh and unrendered; the cube's home and the tracker noise come from ``seed`` as in a
+    recorded trial with that seed. Raises UnknownToolPose for an unknown tool or pose and InputError for an
+    offset beyond ±10 cm.
+    """
+    if not -0.10 <= offset_m <= 0.10:
+        raise InputError(f"the approach offset must be between -0.10 and 0.10 m, got {offset_m}")
+    tools.grasp_yaw(pose)
+    trial = Trial(replace(DEFAULT, pull_speed=pull_speed).validate(), tool, pose, seed, render=False)
+    observer = Unobserved()
+    trial.settle(observer)
+    return trial.pull(0, float(offset_m), observer)
+
+
+def _rotate(vector: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """``vector`` turned by ``angle`` about the unit ``axis`` (Rodrigues)."""
+    return (vector * np.cos(angle) + np.cross(axis, vector) * np.sin(angle)
+            + axis * (axis @ vector) * (1.0 - np.cos(angle)))
+
+
+def _random_rotation(rng: np.random.Generator, sigma: float) -> np.ndarray:
+    """A rotation about a random axis by a normal angle of ``sigma`` radians."""
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    angle = rng.normal(0.0, sigma)
+    cross = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross
+
+
+# --- recording ---------------------------------------------------------------------------------------
+
+
+class McapLog:
+    """The observer that writes a trial to MCAP along the topic table above."""
+
+    def __init__(self, writer: RecordingWriter, task: TrialTask, trial: Trial) -> None:
+        self.writer = writer
+        self.task = task
+        self.parameters = trial.parameters()
+        rate = round(1.0 / trial.stage.spec.timestep)
+        if rate % STATE_RATE:
+            raise InputError(f"state rate {STATE_RATE} Hz must divide the physics rate {rate} Hz")
+        self.state_every = rate // STATE_RATE
+        self.images = 0
+
+    def event(self, trial: Trial, phase: str) -> None:
+        now = trial.stage.time_ns
+        if phase == "trial_start":
+            self._static_transforms(trial, now)
+        parameters = dict(self.parameters)
+        if trial.pull_index is not None:
+            parameters.update(pull=trial.pull_index, offset_m=trial.offset)
+        self.writer.write("/afford/trial", messages.trial_event(
+            now, protocol=PROTOCOL, session=self.task.session, trial_index=self.task.index, phase=phase,
+            object_id="cube", action="pull", seed=self.task.seed,
+            parameters_json=json.dumps(parameters, sort_keys=True)), now)
+        if phase == "tool_view":
+            self._capture(trial, now, trial.hand.entity)
+            self._tool_in_eye(trial, now)
+        elif phase in ("pre_capture", "post_capture"):
+            self._capture(trial, now, trial.cube)
+
+    def stepped(self, trial: Trial) -> None:
+        if trial.stage.steps % self.state_every == 0:
+            now = trial.stage.time_ns
+            self.writer.write("/tf", messages.tf_message([self._hand_transform(trial, now)]), now)
+            self._cube_state(trial, now)
+
+    def _static_transforms(self, trial: Trial, now: int) -> None:
+        stage, grasp = trial.stage, trial.hand.grasp
+        transforms = [
+            messages.transform_stamped(now, "world", FRAMES["table"], stage.table_pose.p, stage.table_pose.q),
+            messages.transform_stamped(now, FRAMES["hand"], FRAMES["tooltip"], grasp.p, grasp.q),
+        ]
+        self.writer.write("/tf_static", messages.tf_message(transforms), now)
+
+    def _hand_transform(self, trial: Trial, now: int) -> Any:
+        pose = trial.hand.pose
+        return messages.transform_stamped(now, "world", FRAMES["hand"], pose.p, pose.q)
+
+    def _capture(self, trial: Trial, now: int, subject: sapien.Entity) -> None:
+        eye, frame, write = trial.eye, FRAMES["eye"], self.writer.write
+        assert eye is not None, "a recorded trial renders"
+        eye.capture()
+        write("/tf", messages.tf_message([self._hand_transform(trial, now), eye.transform(now)]), now)
+        write("/camera/left/image_raw", messages.image_from_array(eye.rgb(), "rgb8", now, frame), now)
+        write("/camera/left/camera_info", eye.camera_info(now), now)
+        write("/groundtruth/camera/left/mask", messages.image_from_array(eye.mask(subject), "mono8", now, frame),
+              now)
+        self._cube_state(trial, now)
+        self.images += 1
+
+    def _tool_in_eye(self, trial: Trial, now: int) -> None:
+        assert trial.eye is not None
+        from_world = trial.eye.optical_pose.inv()
+        for topic, pose in (("/hand/pose", trial.hand.pose), ("/tool/tooltip", trial.hand.tooltip_pose())):
+            local = from_world * pose
+            self.writer.write(topic, messages.pose_stamped(now, FRAMES["eye"], local.p, local.q), now)
+
+    def _cube_state(self, trial: Trial, now: int) -> None:
+        pose, body = trial.cube.pose, trial.cube_body
+        state = messages.msg_class("afford_msgs/msg/ObjectState")(
+            header=messages.header(now, "world"), object_id="cube", pose=messages.pose(pose.p, pose.q),
+            twist=messages.msg_class("geometry_msgs/msg/Twist")(
+                linear=_vector3(body.linear_velocity), angular=_vector3(body.angular_velocity)))
+        self.writer.write("/groundtruth/cube", state, now)
+
+
+def _vector3(values: Any) -> Any:
+    x, y, z = (float(v) for v in values)
+    return messages.msg_class("geometry_msgs/msg/Vector3")(x=x, y=y, z=z)
+
+
+def record_trial(task: TrialTask) -> dict[str, Any]:
+    """Record trial ``task.index`` to ``task.path``; returns its summary for session.json."""
+    config = Config.from_json(dict(task.config))
+    tool, pose, repetition = config.trial(task.index)
+    trial = Trial(config, tool, pose, task.seed)
+    with RecordingWriter(task.path, compression=config.compression, metadata=task.metadata()) as writer:
+        log = McapLog(writer, task, trial)
+        trial.run(log)
+    return {"tool": tool, "pose": pose, "repetition": repetition, "seed": task.seed, "images": log.images,
+            "groundtruth_displacements_m": [round(d, 6) for d in trial.displacements],
+            "duration_s": round(trial.stage.time_s, 6)}

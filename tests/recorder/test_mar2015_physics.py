@@ -1,0 +1,95 @@
+"""Physics of the mar2015 pulls without rendering (about 0.15 s a pull): what each tool-pose does to the cube,
+the hand pushing it through contact, and the closed-loop pull's contract."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from afford_data.errors import InputError
+from recorder import mar2015, tools
+from recorder.hand import Hand
+
+CAUGHT, MISSED = 0.15, 0.05
+"""A caught cube comes most of the 20 cm drag; a missed one hardly moves."""
+
+
+def pull(tool: str, pose: str, offset_cm: int, seed: int = 5) -> float:
+    return mar2015.perform_pull(tool, pose, offset_cm / 100.0, seed)
+
+
+def test_a_hook_catches_the_cube_on_the_side_its_prong_points_to_and_a_stick_does_not() -> None:
+    assert pull("hook", "left", -3) > CAUGHT
+    assert pull("hook", "right", 3) > CAUGHT
+    assert pull("hook", "left", 4) < MISSED
+    assert pull("stick", "left", -3) < MISSED
+    assert pull("stick", "front", 3) < MISSED
+
+
+def test_a_centred_stick_drags_the_cube_and_a_front_rake_catches_it_from_afar() -> None:
+    assert pull("stick", "front", 0) > CAUGHT
+    assert pull("rake", "front", -5) > CAUGHT
+    assert pull("rake", "front", 5) > CAUGHT
+
+
+def test_a_tool_that_comes_down_on_the_cube_passes_over_it() -> None:
+    # The front T-bar's prong towards the robot lands on the cube: the hand stops there and drags over it.
+    assert pull("double_hook", "front", 0) < 0.01
+    assert pull("double_hook", "left", 0) > CAUGHT
+
+
+def test_the_same_seed_gives_the_same_pull() -> None:
+    assert pull("crook", "left", 1, seed=9) == pull("crook", "left", 1, seed=9)
+
+
+class Probe(mar2015.Unobserved):
+    """Records the cube's planar position after every step of the action, and how low anything went."""
+
+    def __init__(self) -> None:
+        self.track: list[np.ndarray] = []
+        self.lowest_cube = np.inf
+        self.lowest_tool = np.inf
+
+    def stepped(self, trial: mar2015.Trial) -> None:
+        table_z = trial.stage.table_pose.p[2]
+        self.lowest_cube = min(self.lowest_cube, trial.cube_spec.lowest_z(trial.cube.pose) - table_z)
+        self.lowest_tool = min(self.lowest_tool, trial.hand.tooltip_pose().p[2] - tools.HEIGHT / 2 - table_z)
+        if trial.phase == "action_start":
+            self.track.append(trial.cube.pose.p[:2].copy())
+
+
+def test_the_hand_pushes_the_cube_through_contact_and_nothing_sinks_into_the_table() -> None:
+    trial = mar2015.Trial(mar2015.DEFAULT, "hook", "left", seed=3, render=False)
+    probe = Probe()
+    trial.settle(probe)
+    moved = trial.pull(0, -0.02, probe)
+    steps = np.linalg.norm(np.diff(np.array(probe.track), axis=0), axis=1)
+    assert moved > CAUGHT
+    assert steps.max() < 0.01 * mar2015.DEFAULT.pull_speed / 0.15, "the cube jumped: not pushed"
+    assert probe.lowest_cube > -0.001 and probe.lowest_tool > 0.002
+
+
+def test_the_tooltip_sits_where_the_hand_knows_it_in_every_pose() -> None:
+    trial = mar2015.Trial(mar2015.DEFAULT, "blade", "right", seed=0, render=False)
+    hand: Hand = trial.hand
+    tip_in_hand = hand.pose.inv() * hand.tooltip_pose()
+    assert np.allclose(tip_in_hand.p, tools.TOOLTIP_IN_HAND, atol=1e-6)
+    target = np.array([0.2, -0.1, 0.9])
+    assert np.allclose(hand.tooltip_pose(hand.hand_for_tooltip(target)).p, target, atol=1e-6)
+
+
+def test_every_tool_has_a_handle_and_a_description() -> None:
+    assert len(tools.TOOLS) == 7 and set(tools.POSES) == {"left", "front", "right"}
+    for spec in tools.TOOLS.values():
+        assert spec.description and spec.boxes[0].size[2] > tools.GRIP
+
+
+@pytest.mark.parametrize(("tool", "pose", "offset", "message"), [
+    ("hammer", "left", 0.0, "unknown tool 'hammer'; known tools: stick, hook"),
+    ("hook", "up", 0.0, "unknown pose 'up'; known poses: left, front, right"),
+    ("hook", "left", 0.2, "the approach offset must be between -0.10 and 0.10 m"),
+])
+def test_a_bad_closed_loop_pull_is_one_clear_error(tool: str, pose: str, offset: float, message: str) -> None:
+    with pytest.raises(InputError, match=message.replace("(", r"\(")) as raised:
+        mar2015.perform_pull(tool, pose, offset, seed=0)
+    assert "\n" not in str(raised.value)

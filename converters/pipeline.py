@@ -92,13 +92,15 @@ class ConversionSummary:
     converted: int = 0
     cached: int = 0
     failures: list[Failure] = field(default_factory=list)
+    damaged: list[Failure] = field(default_factory=list)
+    """Inputs the reader could not read whole (their sound trials are still in the table)."""
     seconds: float = 0.0
     allow_failures: bool = False
 
     @property
     def ok(self) -> bool:
-        """True when every trial converted."""
-        return not self.failures
+        """True when every trial converted from undamaged inputs."""
+        return not self.failures and not self.damaged
 
     @property
     def exit_code(self) -> int:
@@ -115,6 +117,7 @@ class ConversionSummary:
         lines = [f"wrote {self.rows} rows to {self.out} ({self.converted} converted at {rate:.2f} trials/s, "
                  f"{self.cached} from cache); {len(self.failures)} failed"]
         lines += [f"  failed: {failure.source}: {failure.reason}" for failure in self.failures]
+        lines += [f"  damaged: {damage.source}: {damage.reason}" for damage in self.damaged]
         return "\n".join(lines)
 
 
@@ -132,6 +135,16 @@ class _Plan:
     digest: str = ""
     windows: tuple[TrialWindow, ...] = ()
     error: str | None = None
+    damage: str | None = None
+
+
+@dataclass(frozen=True)
+class _Converted:
+    """A trial task's result: its row, or why there is none; and what the reader lost, if anything."""
+
+    row: dict[str, Any] | None
+    reason: str | None = None
+    damage: str | None = None
 
 
 @dataclass(frozen=True)
@@ -154,18 +167,21 @@ def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: P
     summary = ConversionSummary(out=out, allow_failures=allow_failures)
     kept: dict[str, tuple[str, dict[str, Any]]] = {}
     digests: dict[str, str] = {}
+    damaged: dict[str, str] = {}
     map_arg = str(topic_map) if topic_map is not None else None
     with make_executor(executor, workers=workers, address=address) as pool:
         plans = [outcome.value if outcome.ok else _Plan(found[outcome.index], error=outcome.error)
                  for outcome in pool.imap_unordered(_plan_input, [(s, map_arg) for s in found])]
-        tasks: list[tuple[_Task, str]] = []
+        tasks: list[tuple[_Task, str, str]] = []
         for plan in sorted(plans, key=lambda p: p.source.name):
             if plan.error is not None:
                 failures.append(Failure(plan.source.name, plan.error))
                 continue
             digests[plan.source.name] = plan.digest
+            if plan.damage:
+                damaged[plan.source.name] = plan.damage
             for window in plan.windows:
-                label = _label(plan.source, window)
+                label = _label(plan.source, window, len(plan.windows))
                 if not window.complete:
                     failures.append(Failure(label, "the recording ends before the trial's trial_end event "
                                                    "(truncated or unfinished)"))
@@ -174,19 +190,23 @@ def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: P
                 if (row := cache.get(key)) is not None:
                     summary.cached += _keep(kept, failures, label, row)
                 else:
-                    tasks.append((_Task(converter, plan.source, window, map_arg), key))
+                    tasks.append((_Task(converter, plan.source, window, map_arg), key, label))
         progress = tqdm(total=len(tasks), unit="trial", desc=f"convert {converter.protocol}", disable=None)
         with progress:
-            for outcome in pool.imap_unordered(_convert_task, [task for task, _ in tasks]):
-                task, key = tasks[outcome.index]
-                label = _label(task.source, task.window)
+            for outcome in pool.imap_unordered(_convert_task, [task for task, _, _ in tasks]):
+                task, key, label = tasks[outcome.index]
                 progress.update()
-                if not outcome.ok or isinstance(outcome.value, str):
-                    failures.append(Failure(label, outcome.value if outcome.ok else str(outcome.error)))
+                result = outcome.value if outcome.ok else _Converted(None, str(outcome.error))
+                if result.damage:
+                    damaged[task.source.name] = result.damage
+                if result.row is None:
+                    failures.append(Failure(label, result.reason or "unknown error"))
                     continue
-                cache.put(key, outcome.value)
-                summary.converted += _keep(kept, failures, label, outcome.value)
+                if not result.damage:  # a row read from a damaged file is converted again next time
+                    cache.put(key, result.row)
+                summary.converted += _keep(kept, failures, label, result.row)
     summary.failures = sorted(failures, key=lambda f: f.source)
+    summary.damaged = [Failure(source, reason) for source, reason in sorted(damaged.items())]
     if not kept:
         first = summary.failures[0] if summary.failures else Failure("inputs", "no trials found")
         raise ConversionFailed(f"no trial converted ({len(summary.failures)} failed); "
@@ -195,7 +215,8 @@ def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: P
                           "params": converter.params},
             "topic_map": map_text or None, "sources": dict(sorted(digests.items()))}
     write_table([row for _, row in kept.values()], out, converter.schema, provenance=provenance.collect(meta),
-                extra_metadata={"failures": [{"source": f.source, "reason": f.reason} for f in summary.failures]})
+                extra_metadata={"failures": [{"source": f.source, "reason": f.reason} for f in summary.failures],
+                                "damaged": [{"source": d.source, "reason": d.reason} for d in summary.damaged]})
     summary.seconds = time.perf_counter() - started
     return summary
 
@@ -280,9 +301,9 @@ def _topic_map_text(topic_map: Path | None) -> str:
     return Path(topic_map).read_text(encoding="utf-8")
 
 
-def _label(source: _Input, window: TrialWindow) -> str:
-    """How a trial is named in reports: the file, with the trial index when the file holds several."""
-    if window.ordinal == 0 and window.end_ns is None and window.trial_index is None:
+def _label(source: _Input, window: TrialWindow, trials: int) -> str:
+    """How a trial is named in reports: its file, with the trial's index when the file holds several."""
+    if trials == 1:
         return source.name
     index = window.trial_index if window.trial_index is not None else window.ordinal
     return f"{source.name}#trial{index}"
@@ -305,7 +326,8 @@ def _plan_input(item: tuple[_Input, str | None]) -> _Plan:
     try:
         digest = provenance.sha256_file(source.path) if source.path.is_file() else _directory_digest(source.path)
         with open_bag(source.path, topic_map) as bag:
-            return _Plan(source, digest, tuple(trial_windows(bag)))
+            windows = tuple(trial_windows(bag))
+            return _Plan(source, digest, windows, damage=_damage(bag))
     except (InputError, OSError) as error:
         return _Plan(source, error=str(error))
 
@@ -317,16 +339,26 @@ def _directory_digest(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _convert_task(task: _Task) -> dict[str, Any] | str:
+def _convert_task(task: _Task) -> _Converted:
     """Executor task: one trial's row, or the reason it could not be converted."""
     converter = task.converter
     try:
         with open_bag(task.source.path, task.topic_map) as bag:
-            if missing := [t for t in converter.required_topics if t not in bag.topics]:
-                raise TrialError(f"missing required topic{'s' * (len(missing) > 1)} {', '.join(missing)} "
-                                 f"(has {', '.join(sorted(bag.topics)) or 'none'}; map other names with "
-                                 "--topic-map)")
-            row = converter.convert_trial(bag, task.window)
-    except (TrialError, InputError) as error:
-        return str(error)
-    return row
+            try:
+                if missing := [t for t in converter.required_topics if t not in bag.topics]:
+                    raise TrialError(f"missing required topic{'s' * (len(missing) > 1)} {', '.join(missing)} "
+                                     f"(has {', '.join(sorted(bag.topics)) or 'none'}; map other names with "
+                                     "--topic-map)")
+                return _Converted(converter.convert_trial(bag, task.window), damage=_damage(bag))
+            except (TrialError, InputError) as error:
+                return _Converted(None, str(error), damage=_damage(bag))
+    except (InputError, OSError) as error:
+        return _Converted(None, str(error))
+
+
+def _damage(bag: Bag) -> str | None:
+    """What the reader skipped in ``bag`` so far, or None."""
+    report = bag.report
+    if report.complete:
+        return None
+    return report.reason or f"{report.skipped_chunks} damaged chunks skipped"

@@ -294,7 +294,7 @@ class SyntheticTruth:
 
 def write_synthetic_trial(path: Path, kind: str, *, seed: int = 0, trial_index: int = 0,
                           session: str = "synthetic", frames: int = 45, still: int = 10,
-                          groundtruth: bool = True) -> SyntheticTruth:
+                          groundtruth: bool = True, protocol: str = "ridge2009") -> SyntheticTruth:
     """Write one ridge2009-like trial MCAP of a synthetic push; return its truth."""
     rng = np.random.default_rng(seed)
     body = random_body(kind, rng)
@@ -305,7 +305,7 @@ def write_synthetic_trial(path: Path, kind: str, *, seed: int = 0, trial_index: 
     video_renderer = Renderer(colour_pose, K_colour)
     t0 = EPOCH_NS + trial_index * 10 * messages.NANOSECONDS
     truth = SyntheticTruth(kind, body, capture.mask)
-    event = {"protocol": "ridge2009", "session": session, "trial_index": trial_index, "object_id": object_id,
+    event = {"protocol": protocol, "session": session, "trial_index": trial_index, "object_id": object_id,
              "action": "push", "seed": seed,
              "parameters_json": json.dumps({"push_index": trial_index, "affordance":
                                             "roll" if kind == "cylinder" else "slide"})}
@@ -369,7 +369,8 @@ def synthetic_session(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, l
     """A directory of four synthetic trials (two boxes, two cylinders) and their truth."""
     directory = tmp_path_factory.mktemp("synthetic") / "session"
     directory.mkdir()
-    truths = [write_synthetic_trial(directory / f"trial-{index:05d}.mcap", kind, seed=index, trial_index=index)
+    truths = [write_synthetic_trial(directory / f"trial-{index:05d}.mcap", kind, seed=index, trial_index=index,
+                                    frames=30, still=8)
               for index, kind in enumerate(["box", "cylinder", "box", "cylinder"])]
     return directory, truths
 
@@ -443,3 +444,24 @@ def quick_results(quick_session: Path) -> list[tuple[Path, object, RecordedTruth
 def ellipse_video():
     """``ellipse_video(seed=0, frames=60, still=10, rolling=True)`` → EllipseVideo."""
     return make_ellipse_video
+
+
+def copy_recording(sources: list[Path], target: Path, *, drop: tuple[str, ...] = (),
+                   rename: dict[str, str] | None = None) -> Path:
+    """Copy the messages of one or more recordings into one MCAP, leaving out ``drop`` and renaming topics."""
+    from afford_data.reader import open_bag
+
+    rename = rename or {}
+    with RecordingWriter(target, fsync=False) as writer:
+        for source in sources:
+            with open_bag(source) as bag:
+                topics = [t for t in bag.topics if t not in drop]
+                for topic, log_time, message in bag.messages(topics):
+                    writer.write(rename.get(topic, topic), message, log_time)
+    return target
+
+
+@pytest.fixture(scope="session")
+def copy_bag():
+    """``copy_bag(sources, target, drop=(), rename={})`` → target: messages copied into one MCAP."""
+    return copy_recording

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import tempfile
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -270,3 +271,30 @@ def test_signal_finishes_the_part_file(tmp_path: Path, signame: str, code: int) 
     with open_bag(part_path(path)) as bag:
         assert bag.report.complete, bag.report
         assert bag.message_counts == {"/h": 501}
+
+
+BUSY_SCRIPT = textwrap.dedent("""
+    import sys
+    import numpy as np
+    from afford_data import messages as m
+    from afford_data.writer import RecordingWriter, finish_on_signals
+    frame = np.zeros((480, 640, 3), np.uint8)
+    with RecordingWriter(sys.argv[1], compression="lz4") as writer, finish_on_signals(writer):
+        for i in range(100_000):
+            t = 1_700_000_000_000_000_000 + i * 33_333_333
+            writer.write("/camera/color/image_raw", m.image_from_array(frame, "rgb8", t, "cam"), t)
+            if i == 3:
+                print("writing", flush=True)
+""")
+
+
+def test_signal_during_a_write_is_handled_after_it(tmp_path: Path) -> None:
+    path = tmp_path / "trial.mcap"
+    process = subprocess.Popen([sys.executable, "-c", BUSY_SCRIPT, str(path)], stdout=subprocess.PIPE, text=True)
+    assert process.stdout is not None and process.stdout.readline() == "writing\n"
+    time.sleep(0.3)
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=60) == 128 + signal.SIGTERM
+    with open_bag(part_path(path)) as bag:
+        assert bag.report.complete, bag.report
+        assert bag.message_counts[COLOR] > 4

@@ -217,6 +217,9 @@ def _info(args: argparse.Namespace) -> int:
 
     description = pipeline.describe(args.path)
     print(json.dumps(description, indent=2, default=str) if args.json else _format_description(description))
+    if description.get("complete") is False:
+        _fail(f"{args.path}: damaged; what was readable is described above (`afford recover` salvages it)")
+        return 1
     return 0
 
 

@@ -1,0 +1,313 @@
+"""Mar, Tikhanoff, Metta & Natale 2015: grasp-dependent tool affordances from contour features.
+
+The method (paper §II-C/D, spec §6): the 11 pull effects of a trial (approach offsets −5 … +5 cm) form
+its affordance vector; k-means with Davies–Bouldin model selection over many rounds discovers K_best
+affordance categories and their prototype effect vectors (``learners.mar2015_categories``); one-vs-rest
+RBF SVMs with a recursive C/γ grid search (``learners.grid_search``) map the 75 normalised contour
+features of the tool-pose to its category; the predicted category's prototype predicts the effect of every
+action, and the robot picks the approach offset whose predicted effect is largest.
+
+``learn`` runs the paper's evaluation (§III-B, Table I) over the ``prediction`` (3/4 of each tool-pose's
+trials train) and ``leave-one-tool-pose-out`` splits and writes ``results.json``, ``results.md`` and
+``figures/``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sklearn.base import BaseEstimator, TransformerMixin, clone
+from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
+
+from learners.grid_search import RecursiveGridSearchSVC
+from learners.mar2015_categories import CategoryDiscovery, batched_kmeans, nearest_prototype
+
+PROTOCOL = "mar2015"
+GROUP_COLUMN = "tool_pose"
+PREDICTION_SPLIT, LOO_SPLIT = "prediction", "leave-one-tool-pose-out"
+OFFSETS_CM = tuple(range(-5, 6))
+# Table I (simulation) and Table II (simulation) of the paper, §III-A for K_best.
+PAPER: dict[str, float | None] = {
+    "prediction_accuracy": 0.819, "prediction_rmse": 0.064, "loo_accuracy": 0.569, "loo_rmse": 0.077,
+    "k_best": 3, "k_best_sklearn_db": None, "action_goal_accuracy": 0.8651, "action_effect_error": 0.064,
+}
+METRIC_TITLES = {
+    "prediction_accuracy": "Prediction (known tool-poses): category accuracy",
+    "prediction_rmse": "Prediction (known tool-poses): effect rMSE [m]",
+    "loo_accuracy": "Leave-one-tool-pose-out: category accuracy",
+    "loo_rmse": "Leave-one-tool-pose-out: effect rMSE [m]",
+    "k_best": "K_best (SOM-Toolbox DB index, most frequent winner)",
+    "k_best_sklearn_db": "K_best (scikit-learn DB index, most frequent winner)",
+    "action_goal_accuracy": "Action selection: cube displaced > 5 cm (offline)",
+    "action_effect_error": "Action selection: |predicted − recorded| effect [m] (offline)",
+}
+EFFECT_CAP_M, EFFECT_CAP_VALUE_M = 0.4, 0.3  # spec §6.1: displacements above 0.4 m are replaced by 0.3 m
+GOAL_DISPLACEMENT_M = 0.05  # paper §III-C: "displaced" = moved more than 5 cm
+FULL = {"n_rounds": 1000, "n_init": 10, "max_rounds": 12, "n_points": 9}
+QUICK = {"n_rounds": 50, "n_init": 5, "max_rounds": 2, "n_points": 5}
+
+
+class FeatureNormaliser(TransformerMixin, BaseEstimator):
+    """The authors' feature normalisation (spec §6.1), with statistics from the training data only.
+
+    A value above median + ``outlier_std`` · std of its feature is replaced by the median; the result is
+    z-scored (``afford_data.splits.NormalisationStats``, population std, constant features scale 1); NaN
+    (a feature the extractor could not compute) maps to 0, the training mean.
+    """
+
+    def __init__(self, outlier_std: float = 10.0) -> None:
+        self.outlier_std = outlier_std
+
+    def fit(self, X: Any, y: Any = None) -> FeatureNormaliser:
+        """Fit the outlier thresholds and the z-score on training features ``X`` (n, d)."""
+        from afford_data.splits import NormalisationStats
+
+        if not isinstance(self.outlier_std, numbers.Real) or not self.outlier_std > 0:
+            raise ValueError(f"outlier_std must be a positive number, got {self.outlier_std!r}")
+        X = validate_data(self, X, dtype=np.float64, ensure_all_finite="allow-nan")
+        with np.errstate(invalid="ignore"):
+            self.median_ = np.nan_to_num(np.nanmedian(X, axis=0))
+            self.threshold_ = self.median_ + self.outlier_std * np.nan_to_num(np.nanstd(X, axis=0))
+        self.stats_ = NormalisationStats.fit(self._clip(X), method="zscore")
+        return self
+
+    def transform(self, X: Any) -> np.ndarray:
+        """``X`` with outliers replaced by the training median, z-scored, NaN → 0."""
+        check_is_fitted(self, "stats_")
+        X = validate_data(self, X, dtype=np.float64, ensure_all_finite="allow-nan", reset=False)
+        return np.nan_to_num(self.stats_.transform(self._clip(X)), nan=0.0)
+
+    def _clip(self, X: np.ndarray) -> np.ndarray:
+        return np.where(self.threshold_ < X, self.median_, X)
+
+
+class ToolAffordanceModel(BaseEstimator):
+    """Tool-pose features → affordance category → prototype effect vector → best action.
+
+    ``fit(X, Y)`` takes the contour features ``X`` (n, 75; NaN allowed) and the affordance vectors ``Y``
+    (n, 11). The prototypes are ``prototypes`` when given (e.g. discovered on all data, as the authors'
+    leave-one-out does) or the best of ``n_init`` k-means++ runs with ``n_categories`` clusters on ``Y``.
+    Each training vector is labelled with its nearest prototype; ``classifier`` (default
+    ``RecursiveGridSearchSVC()``, cloned, its ``random_state`` set from ours) learns features → label on
+    the normalised features (``FeatureNormaliser(outlier_std)``).
+
+    Attributes
+    ----------
+    prototypes_ : (K, 11) prototype effect vectors; categories_ : (n,) training labels.
+    normaliser_ : the fitted FeatureNormaliser; classifier_ : the fitted classifier.
+    """
+
+    def __init__(self, n_categories: int = 3, prototypes: Any = None, n_init: int = 10, outlier_std: float = 10.0,
+                 classifier: Any = None, random_state: Any = None) -> None:
+        self.n_categories = n_categories
+        self.prototypes = prototypes
+        self.n_init = n_init
+        self.outlier_std = outlier_std
+        self.classifier = classifier
+        self.random_state = random_state
+
+    def fit(self, X: Any, Y: Any) -> ToolAffordanceModel:
+        """Learn the prototypes (unless given) and the feature → category classifier."""
+        X = validate_data(self, X, dtype=np.float64, ensure_all_finite="allow-nan")
+        Y = np.asarray(Y, dtype=np.float64)
+        if Y.ndim != 2 or len(Y) != len(X) or not np.isfinite(Y).all():
+            raise ValueError(f"Y must be a finite (n_samples={len(X)}, n_effects) array, got shape {Y.shape}")
+        for name in ("n_categories", "n_init"):
+            value = getattr(self, name)
+            if not isinstance(value, numbers.Integral) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        rng = check_random_state(self.random_state)
+        if self.prototypes is None:
+            runs = batched_kmeans(Y, self.n_categories, self.n_init, random_state=rng)
+            self.prototypes_ = runs.centers[np.argmin(runs.inertia)]
+        else:
+            self.prototypes_ = np.asarray(self.prototypes, dtype=np.float64)
+            if self.prototypes_.ndim != 2 or self.prototypes_.shape[1] != Y.shape[1]:
+                raise ValueError(f"prototypes must be (K, {Y.shape[1]}), got shape {self.prototypes_.shape}")
+        self.categories_ = nearest_prototype(Y, self.prototypes_)
+        self.normaliser_ = FeatureNormaliser(self.outlier_std).fit(X)
+        classifier = clone(self.classifier if self.classifier is not None else RecursiveGridSearchSVC())
+        if "random_state" in classifier.get_params():
+            classifier.set_params(random_state=rng.randint(np.iinfo(np.int32).max))
+        self.classifier_ = classifier.fit(self.normaliser_.transform(X), self.categories_)
+        return self
+
+    def predict_category(self, X: Any) -> np.ndarray:
+        """The predicted affordance category (index into ``prototypes_``) of each feature vector."""
+        check_is_fitted(self, "classifier_")
+        X = validate_data(self, X, dtype=np.float64, ensure_all_finite="allow-nan", reset=False)
+        return self.classifier_.predict(self.normaliser_.transform(X)).astype(np.int64)
+
+    def predict(self, X: Any) -> np.ndarray:
+        """The predicted effect of every action: the prototype of the predicted category, (n, 11)."""
+        return self.prototypes_[self.predict_category(X)]
+
+    def select_action(self, X: Any) -> np.ndarray:
+        """Index of the action (approach offset) with the largest predicted effect (ties: the first)."""
+        return np.argmax(self.predict(X), axis=1)
+
+    def category_of_effect(self, Y: Any) -> np.ndarray:
+        """The category of recorded affordance vectors: their nearest prototype."""
+        check_is_fitted(self, "prototypes_")
+        return nearest_prototype(np.asarray(Y, dtype=np.float64), self.prototypes_)
+
+
+def cap_effects(Y: np.ndarray, cap: float = EFFECT_CAP_M, value: float = EFFECT_CAP_VALUE_M) -> np.ndarray:
+    """Displacements above ``cap`` (tracking failures in the original set-up) replaced by ``value``."""
+    return np.where(cap < Y, value, Y)
+
+
+def rmse(Y_true: np.ndarray, Y_pred: np.ndarray) -> float:
+    """√(mean over trials and actions of (true − predicted)²)."""
+    return float(np.sqrt(np.mean((np.asarray(Y_true) - np.asarray(Y_pred)) ** 2)))
+
+
+def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, quick: bool = False,
+          seed: int = 0) -> dict[str, Any]:
+    """The paper's Table I (and an offline reading of Table II) on a mar2015 table.
+
+    With ``dataset`` (a published ``datasets/mar2015/<version>/`` directory) its ``features.parquet`` (or
+    ``table`` if given) is evaluated on ``splits/prediction.json`` and ``splits/leave-one-tool-pose-out.json``,
+    refused when the table changed; with only ``table`` both splits are generated from ``tool_pose``.
+    Category discovery runs on all affordance vectors (1000 rounds, K = 2 … ⌈tool-poses/2⌉); the prediction
+    test clusters each training part into K_best categories, the leave-one-out test keeps the prototypes
+    discovered on all data (as the authors' code does). ``quick`` runs 50 rounds and at most two 5 × 5 grid
+    rounds. Writes ``results.json`` (same inputs and seed → same bytes), ``results.md`` and
+    ``figures/*.png`` under ``out``; returns the results.
+    """
+    from afford_data.provenance import collect, write_atomic
+    from learners import mar2015_report
+
+    feature_table, splits = _load(dataset, table)
+    X, Y = feature_table.view("tool"), cap_effects(feature_table.view("effect"))
+    groups = feature_table.column(GROUP_COLUMN).astype(str)
+    budget = QUICK if quick else FULL
+    k_max = min(max(2, math.ceil(len(set(groups)) / 2)), len(Y) - 1)
+    seeds = np.random.SeedSequence(seed).spawn(1 + sum(len(split.folds) for split, _ in splits.values()))
+    fold_seeds = iter(int(s.generate_state(1)[0]) for s in seeds[1:])
+
+    discovery = CategoryDiscovery(k_range=(2, k_max), n_rounds=budget["n_rounds"], n_init=budget["n_init"],
+                                  random_state=int(seeds[0].generate_state(1)[0])).fit(Y)
+    k_best = discovery.n_clusters_
+
+    def model(seed_: int, prototypes: np.ndarray | None = None) -> ToolAffordanceModel:
+        classifier = RecursiveGridSearchSVC(max_rounds=budget["max_rounds"], n_points=budget["n_points"])
+        return ToolAffordanceModel(n_categories=k_best, prototypes=prototypes, n_init=budget["n_init"],
+                                   classifier=classifier, random_state=seed_)
+
+    scores: dict[str, list[float]] = {name: [] for name in PAPER if not name.startswith("k_best")}
+    confusion = {key: np.zeros((k_best, k_best), dtype=np.int64) for key in ("prediction", "leave_one_out")}
+    folds: dict[str, list[dict[str, Any]]] = {"prediction": [], "leave_one_out": []}
+    for key, (split, _) in splits.items():
+        for fold in split.folds:
+            train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
+            prototypes = discovery.cluster_centers_ if key == "leave_one_out" else None
+            fitted = model(next(fold_seeds), prototypes).fit(X[train], Y[train])
+            truth, guess = fitted.category_of_effect(Y[test]), fitted.predict_category(X[test])
+            aligned = _alignment(fitted.prototypes_, discovery.cluster_centers_)
+            np.add.at(confusion[key], (aligned[truth], aligned[guess]), 1)
+            accuracy, error = float(np.mean(truth == guess)), rmse(Y[test], fitted.predict(X[test]))
+            prefix = "prediction" if key == "prediction" else "loo"
+            scores[f"{prefix}_accuracy"].append(accuracy)
+            scores[f"{prefix}_rmse"].append(error)
+            record = {"name": fold.name, "n_train": len(train), "n_test": len(test), "accuracy": accuracy,
+                      "rmse": error, "held_out": sorted(set(groups[test])) if key == "leave_one_out" else None,
+                      "svm": {k: float(v) for k, v in fitted.classifier_.best_params_.items()}}
+            if key == "prediction":  # Table II offline: act on the prediction, read the recorded effect
+                action = fitted.select_action(X[test])
+                achieved = Y[test][np.arange(len(test)), action]
+                predicted = fitted.predict(X[test])[np.arange(len(test)), action]
+                record["action_goal_accuracy"] = float(np.mean(achieved > GOAL_DISPLACEMENT_M))
+                record["action_effect_error"] = float(np.mean(np.abs(predicted - achieved)))
+                for name in ("action_goal_accuracy", "action_effect_error"):
+                    scores[name].append(record[name])
+            folds[key].append(record)
+
+    sklearn_best = int(discovery.k_values_[np.argmax(discovery.winner_counts_["sklearn"])])
+    metrics = {name: _metric(values, PAPER[name]) for name, values in scores.items()}
+    for name, value, winners in (("k_best", k_best, discovery.winners_["somtoolbox"]),
+                                 ("k_best_sklearn_db", sklearn_best, discovery.winners_["sklearn"])):
+        metrics[name] = {"mean": float(value), "std": float(np.std(winners)), "paper": PAPER[name],
+                         "folds": [int(value)]}
+    results = {
+        "protocol": PROTOCOL,
+        "metrics": {name: metrics[name] for name in PAPER},
+        "categories": {
+            "k_values": discovery.k_values_.tolist(),
+            "winner_counts": {v: c.tolist() for v, c in discovery.winner_counts_.items()},
+            "k_best": k_best, "best_round": discovery.best_round_,
+            "prototypes_m": discovery.cluster_centers_.round(12).tolist(),
+            "sizes": np.bincount(discovery.labels_, minlength=k_best).tolist(),
+        },
+        "folds": folds,
+        "confusion": {"labels": list(range(k_best)), **{k: m.tolist() for k, m in confusion.items()}},
+        "provenance": collect({
+            "table": {"sha256": feature_table.sha256, "rows": len(feature_table),
+                      "provenance": feature_table.provenance},
+            "splits": {key: {"name": split.name, "generator": split.generator, "source": source,
+                             "table_sha256": split.table_sha256} for key, (split, source) in splits.items()},
+        }),
+        "config": {
+            "seed": seed, "quick": quick, **budget, "k_range": [2, k_max], "offsets_cm": list(OFFSETS_CM),
+            "db_index": discovery.index, "k_selection": discovery.selection,
+            "effect_cap_m": [EFFECT_CAP_M, EFFECT_CAP_VALUE_M], "goal_displacement_m": GOAL_DISPLACEMENT_M,
+            "std": "population (ddof=0) over folds; for k_best over the rounds' winners",
+            "seeds": "numpy SeedSequence(seed).spawn(1 + n_folds): discovery, then each fold in split order",
+            "grid_search": {k: v for k, v in model(0).classifier.get_params().items() if k != "random_state"},
+        },
+    }
+    out = Path(out)
+    write_atomic(out / "results.json", (json.dumps(results, indent=2, allow_nan=False) + "\n").encode())
+    figures = mar2015_report.figures(out / "figures", discovery, results)
+    write_atomic(out / "results.md", mar2015_report.report(results, figures, METRIC_TITLES).encode())
+    return results
+
+
+def _alignment(prototypes: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """For each prototype, the reference prototype it matches (minimum total distance, one to one)."""
+    from scipy.optimize import linear_sum_assignment
+
+    rows, columns = linear_sum_assignment(np.linalg.norm(prototypes[:, None] - reference[None], axis=2))
+    return columns[np.argsort(rows)]
+
+
+def _metric(values: list[float], paper: float | None) -> dict[str, Any]:
+    return {"mean": float(np.mean(values)), "std": float(np.std(values)), "paper": paper, "folds": values}
+
+
+def _load(dataset: Path | None, table: Path | None) -> tuple[Any, dict[str, tuple[Any, str]]]:
+    """The feature table and its two splits (keyed "prediction", "leave_one_out") with their source."""
+    from afford_data.errors import InputError, ValidationFailed
+    from afford_data.schemas import MAR2015
+    from afford_data.splits import leave_one_group_out, load_split, per_group_fraction
+    from afford_data.tables import read_table, validate_table
+
+    if dataset is None and table is None:
+        raise InputError("mar2015 learn needs a dataset directory or a feature table")
+    table_path = Path(table) if table is not None else Path(dataset) / "features.parquet"
+    feature_table = read_table(table_path)
+    if feature_table.protocol != PROTOCOL:
+        raise InputError(f"{table_path}: a {feature_table.protocol} table, not {PROTOCOL}")
+    validate_table(feature_table, MAR2015)
+    missing = int(np.isnan(feature_table.view("effect")).sum())
+    if missing:
+        raise ValidationFailed(f"{table_path}: {missing} missing values in the effect view; "
+                               f"{PROTOCOL} needs every trial's 11 effects")
+    if len(set(feature_table.column(GROUP_COLUMN))) < 2:
+        raise ValidationFailed(f"{table_path}: {PROTOCOL} needs at least two tool-poses")
+    if dataset is not None:
+        splits = {}
+        for key, name in (("prediction", PREDICTION_SPLIT), ("leave_one_out", LOO_SPLIT)):
+            path = Path(dataset) / "splits" / f"{name}.json"
+            splits[key] = (load_split(path, feature_table), f"published ({path.name})")
+        return feature_table, splits
+    return feature_table, {
+        "prediction": (per_group_fraction(feature_table, GROUP_COLUMN, 0.75, seed=0, name=PREDICTION_SPLIT),
+                       "generated (seed 0, as published)"),
+        "leave_one_out": (leave_one_group_out(feature_table, GROUP_COLUMN, name=LOO_SPLIT), "generated"),
+    }

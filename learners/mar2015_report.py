@@ -1,0 +1,134 @@
+"""Figures and results.md of the mar2015 experiment: the K_best histogram (paper Fig. 6), the prototype
+effect vectors (Fig. 7), the pooled confusion matrices and the leave-one-out scores per tool-pose."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learners.mar2015_categories import CategoryDiscovery
+
+_FILES = {"k_best": "k_best_histogram.png", "prototypes": "prototypes.png", "confusion": "confusion.png",
+          "per_tool_pose": "loo_per_tool_pose.png"}
+
+
+def figures(directory: Path, discovery: CategoryDiscovery, results: dict[str, Any]) -> dict[str, str]:
+    """Write the four figures under ``directory``; their paths relative to the report."""
+    from matplotlib.figure import Figure
+
+    directory.mkdir(parents=True, exist_ok=True)
+    k_values, k_best = discovery.k_values_, discovery.n_clusters_
+
+    fig = Figure(figsize=(8, 3.4))
+    for i, (variant, title) in enumerate((("somtoolbox", "SOM Toolbox db_index (the authors')"),
+                                          ("sklearn", "scikit-learn davies_bouldin_score"))):
+        ax = fig.add_subplot(1, 2, i + 1)
+        counts = discovery.winner_counts_[variant]
+        best = k_values[np.argmax(counts)]
+        ax.bar(k_values, counts, color=["C3" if k == best else "C0" for k in k_values])
+        ax.set(xticks=k_values, xlabel="K", ylabel="rounds won" if i == 0 else "", title=title)
+    fig.suptitle(f"K_best over {discovery.n_rounds} k-means rounds (paper Fig. 6: K_best = 3)")
+    fig.savefig(directory / _FILES["k_best"], dpi=120, bbox_inches="tight")
+
+    offsets = results["config"]["offsets_cm"]
+    sizes = results["categories"]["sizes"]
+    fig = Figure(figsize=(6.4, 3.8))
+    ax = fig.add_subplot()
+    for i, prototype in enumerate(discovery.cluster_centers_):
+        ax.plot(offsets, prototype, "o-", label=f"category {i} ({sizes[i]} trials)")
+    ax.set(xticks=offsets, xlabel="approach offset [cm]", ylabel="cube displacement [m]",
+           title=f"Prototype affordance vectors, K_best = {k_best} (paper Fig. 7)")
+    ax.legend(frameon=False)
+    fig.savefig(directory / _FILES["prototypes"], dpi=120, bbox_inches="tight")
+
+    confusion = results["confusion"]
+    fig = Figure(figsize=(8, 3.8))
+    for i, (key, title) in enumerate((("prediction", "prediction (known tool-poses)"),
+                                      ("leave_one_out", "leave-one-tool-pose-out"))):
+        ax = fig.add_subplot(1, 2, i + 1)
+        matrix = np.asarray(confusion[key])
+        ax.imshow(matrix, cmap="Blues")
+        for (row, col), count in np.ndenumerate(matrix):
+            ax.text(col, row, str(count), ha="center", va="center",
+                    color="white" if count > matrix.max() / 2 else "black")
+        ticks = confusion["labels"]
+        ax.set(xticks=ticks, yticks=ticks, xlabel="predicted category", title=title,
+               ylabel="category of the recorded effects" if i == 0 else "")
+    fig.suptitle("Held-out trials, pooled over folds (categories aligned to the discovered prototypes)")
+    fig.savefig(directory / _FILES["confusion"], dpi=120, bbox_inches="tight")
+
+    folds = results["folds"]["leave_one_out"]
+    fig = Figure(figsize=(max(6.4, 0.45 * len(folds)), 3.8))
+    ax = fig.add_subplot()
+    positions = np.arange(len(folds))
+    ax.bar(positions - 0.2, [f["accuracy"] for f in folds], 0.4, label="accuracy")
+    ax.bar(positions + 0.2, [f["rmse"] / 0.2 for f in folds], 0.4, label="rMSE / 0.2 m")
+    ax.set(xticks=positions, xticklabels=[", ".join(f["held_out"]) for f in folds], ylim=(0, 1.15),
+           title="Leave-one-tool-pose-out, per held-out tool-pose")
+    ax.tick_params(axis="x", labelrotation=60, labelsize=7)
+    ax.legend(frameon=False, ncol=2)
+    fig.savefig(directory / _FILES["per_tool_pose"], dpi=120, bbox_inches="tight")
+    return {key: f"figures/{name}" for key, name in _FILES.items()}
+
+
+def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, str]) -> str:
+    """results.md: Table I (and Table II, offline) of the paper beside ours, the folds, the figures."""
+    metrics, config, categories = results["metrics"], results["config"], results["categories"]
+
+    def cell(name: str, value: float | None) -> str:
+        if value is None:
+            return "—"
+        if name.startswith("k_best"):
+            return f"{value:g}"
+        return f"{100 * value:.1f} %" if "accuracy" in name else f"{value:.3f}"
+
+    lines = [
+        "# mar2015: grasp-dependent tool affordances", "",
+        "Mean ± std (population) over folds; K_best: the most frequent winner, ± the spread of the rounds' winners.",
+        "", "| metric | paper | ours |", "|---|---|---|",
+    ]
+    for name, metric in metrics.items():
+        ours = f"{cell(name, metric['mean'])} ± {cell(name, metric['std'])}"
+        lines.append(f"| {titles[name]} (`{name}`) | {cell(name, metric['paper'])} | {ours} |")
+    lines += [
+        "",
+        "- Accuracy: predicted category = the category of the recorded affordance vector (its nearest "
+        "prototype), trace(confusion) / N_test. rMSE: √(mean over test trials and the 11 actions of "
+        "(recorded − predicted prototype)²), pooled over the test trials of the prediction split and per "
+        "held-out tool-pose (one fold) for leave-one-out, whose score is the mean over tool-poses.",
+        "- Prediction: k-means (K_best) on the training part, 3/4 of each tool-pose's trials. Leave-one-out: "
+        "the prototypes discovered on all the data, the SVMs retrained per fold (the authors' protocol).",
+        "- Action selection (the paper's Table II is an online experiment): on the prediction split's test "
+        "trials, the approach offset with the largest predicted effect, scored with the effect recorded "
+        f"for that offset (displaced: more than {config['goal_displacement_m']} m).",
+        "",
+        "## Categories", "",
+        f"K = {config['k_range'][0]} … {config['k_range'][1]}, {config['n_rounds']} rounds of k-means "
+        f"(best of {config['n_init']} k-means++ replicates), DB index `{config['db_index']}`, "
+        f"selection `{config['k_selection']}`; K_best = {categories['k_best']} "
+        f"(trials per category {categories['sizes']}).", "",
+        "| K | " + " | ".join(str(k) for k in categories["k_values"]) + " |",
+        "|---|" + "---|" * len(categories["k_values"]),
+        *(f"| rounds won, {variant} | " + " | ".join(str(c) for c in counts) + " |"
+          for variant, counts in categories["winner_counts"].items()),
+        "", "## Folds", "",
+        "| split | fold | held out | train / test | accuracy | rMSE [m] | SVM C, γ |", "|---|---|---|---|---|---|---|",
+    ]
+    for key, folds in results["folds"].items():
+        for fold in folds:
+            svm = f"{fold['svm']['C']:g}, {fold['svm']['gamma']:g}" if fold["svm"] else "constant"
+            held_out = ", ".join(fold["held_out"] or []) or "—"
+            lines.append(f"| {key} | {fold['name']} | {held_out} | {fold['n_train']} / {fold['n_test']} "
+                         f"| {fold['accuracy']:.3f} | {fold['rmse']:.4f} | {svm} |")
+    provenance = results["provenance"]
+    lines += [
+        "", "## Figures", "",
+        *(f"![{key}]({path})\n" for key, path in figures_.items()),
+        "## Provenance", "",
+        f"- table sha256 `{provenance['table']['sha256']}` ({provenance['table']['rows']} rows)",
+        *(f"- split `{s['name']}`, {s['source']}" for s in provenance["splits"].values()),
+        f"- seed {config['seed']}, quick {config['quick']}; parameters in `results.json` → `config`", "",
+    ]
+    return "\n".join(lines)

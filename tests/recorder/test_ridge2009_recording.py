@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -243,10 +245,52 @@ def test_cli_without_a_vulkan_device_says_how_to_install_lavapipe(tmp_path: Path
     assert "lavapipe" in line and "bookworm-backports" in line and "make setup" in line
 
 
-def test_cli_records_a_noisy_trial_within_the_noise_model(tmp_path: Path) -> None:
-    result = afford("record", "ridge2009", "--quick", "--out", str(tmp_path / "s"), "--objects", "tea_box")
-    assert result.returncode == 0, result.stderr
-    with open_bag(tmp_path / "s" / "trial-00000.mcap") as bag:
+def _listed(session: Path) -> bool:
+    """Whether session.json lists a finished trial yet."""
+    try:
+        return bool(json.loads((session / "session.json").read_text())["trials"])
+    except (OSError, ValueError, KeyError):
+        return False
+
+
+@pytest.fixture(scope="module")
+def interrupted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """A CLI session (depth noise on) interrupted with SIGINT during its second trial, then rerun."""
+    out = tmp_path_factory.mktemp("cli") / "session"
+    arguments = ["record", "ridge2009", "--quick", "--out", str(out), "--objects", "tea_box,book,cd_box"]
+    process = subprocess.Popen([sys.executable, "-m", "afford_data.cli", *arguments], stderr=subprocess.PIPE,
+                               text=True)
+    deadline = time.monotonic() + 240
+    while not _listed(out) and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    finished = sorted(p.name for p in out.glob("trial-*.mcap"))
+    state = json.loads((out / "session.json").read_text())
+    checks = [c for name in finished for c in pipeline.doctor(out / name)]
+    mtime = (out / "trial-00000.mcap").stat().st_mtime_ns
+    rerun = afford(*arguments)
+    return {"out": out, "returncode": process.returncode, "stderr": stderr, "finished": finished,
+            "state": state, "checks": checks, "mtime": mtime, "rerun": rerun}
+
+
+def test_ctrl_c_keeps_the_finished_trials(interrupted: dict[str, Any]) -> None:
+    assert interrupted["returncode"] == 130, interrupted["stderr"]
+    assert interrupted["stderr"].strip().splitlines()[-1] == "afford: error: interrupted; finished work was kept"
+    assert interrupted["finished"] == ["trial-00000.mcap"]
+    assert [t["file"] for t in interrupted["state"]["trials"]] == ["trial-00000.mcap"]
+    assert all(c.ok for c in interrupted["checks"])
+
+
+def test_a_rerun_finishes_the_interrupted_session(interrupted: dict[str, Any]) -> None:
+    out = interrupted["out"]
+    assert interrupted["rerun"].returncode == 0, interrupted["rerun"].stderr
+    assert sorted(p.name for p in out.iterdir()) == ["session.json", *(f"trial-{i:05d}.mcap" for i in range(3))]
+    assert (out / "trial-00000.mcap").stat().st_mtime_ns == interrupted["mtime"]
+
+
+def test_noisy_depth_stays_within_the_noise_model(interrupted: dict[str, Any]) -> None:
+    with open_bag(interrupted["out"] / "trial-00000.mcap") as bag:
         images = {topic: message for topic, _, message in bag.messages(
             ["/stereo/depth/image_raw", "/groundtruth/stereo/depth"])}
     depth = messages.depth_to_metres(images["/stereo/depth/image_raw"])
@@ -259,4 +303,3 @@ def test_cli_records_a_noisy_trial_within_the_noise_model(tmp_path: Path) -> Non
     holes = ~valid & np.isfinite(truth)
     explained = depth_edges(truth, noise.edge_jump, noise.edge_width) | (truth > noise.max_range - 0.02)
     assert holes.sum() > 0 and np.all(explained[holes])
-    assert sorted(p.name for p in (tmp_path / "s").iterdir()) == ["session.json", "trial-00000.mcap"]

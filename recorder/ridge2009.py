@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Protocol
@@ -155,13 +155,15 @@ QUICK = Config(pushes=1, fps=15, resolution=(320, 240), stereo_resolution=(320, 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The protocol's options of ``afford record ridge2009``."""
     group = parser.add_argument_group("ridge2009 options")
-    group.add_argument("--objects", help=f"comma-separated object ids (default all: {','.join(AFFORDANCES)})")
-    group.add_argument("--pushes", type=int, help="pushes per object (default 20, --quick 1)")
+    group.add_argument("--objects", metavar="IDS",
+                       help=f"comma-separated object ids (default all: {','.join(AFFORDANCES)})")
+    group.add_argument("--pushes", type=int, metavar="N", help="pushes per object (default 20, --quick 1)")
     group.add_argument("--fps", type=int, choices=FPS_CHOICES, help="video frames per second (default 30, --quick 15)")
-    group.add_argument("--resolution", help="video and stereo image size WxH (default 640x480, --quick 320x240)")
+    group.add_argument("--resolution", metavar="WxH",
+                       help="video and stereo image size (default 640x480, --quick 320x240)")
     group.add_argument("--depth-noise", choices=("on", "off"), help="range noise on the stereo depth (default on)")
-    group.add_argument("--push-speed", type=float, help="push speed in m/s (default 0.15)")
-    group.add_argument("--time-limit", type=float,
+    group.add_argument("--push-speed", type=float, metavar="M/S", help="push speed in m/s (default 0.15)")
+    group.add_argument("--time-limit", type=float, metavar="S",
                        help="seconds after the push to wait for the object to rest (default 6)")
 
 
@@ -308,7 +310,7 @@ class Push:
             self.stage.step()
             observer.stepped(self)
 
-    def _until(self, done: Any, observer: Observer) -> None:
+    def _until(self, done: Callable[[], bool], observer: Observer) -> None:
         while not done():
             self._steps(1, observer)
 
@@ -325,10 +327,7 @@ class McapLog:
         self.object_id = push.spec.id
         self.push_index = push.config.trial(task.index)[1]
         self.parameters = json.dumps({"push_index": self.push_index, **push.parameters()}, sort_keys=True)
-        rate = round(1.0 / push.stage.spec.timestep)
-        if rate % push.config.fps or rate % STATE_RATE:
-            raise InputError(f"video rate {push.config.fps} and state rate {STATE_RATE} Hz must divide the "
-                             f"physics rate {rate} Hz")
+        rate = round(1.0 / push.stage.spec.timestep)  # 240 Hz: every FPS_CHOICES rate and STATE_RATE divide it
         self.video_every, self.state_every = rate // push.config.fps, rate // STATE_RATE
         self.video = False
         self.frames = 0

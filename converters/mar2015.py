@@ -69,7 +69,7 @@ class Params:
     search_radius: int = 8
     features: ContourFeatureConfig = field(default_factory=ContourFeatureConfig)
     cube: CubeTemplate = field(default_factory=CubeTemplate)
-    cube_size_m: float = 0.04
+    cube_size_m: float = 0.035
     """The cube's edge when a trial's parameters do not state it."""
 
     def as_dict(self) -> dict[str, Any]:

@@ -19,7 +19,7 @@ Only the tool view and the before/after cube images are rendered; physics runs u
 effect of a pull is the cube's planar displacement (spec §6.1), measured by the converter from the images.
 
 Geometry (metres, ``table`` frame: origin at the workspace centre on the table surface, z up, x away from
-the robot, y to its left): eye at (-0.50, 0, 0.40); cube (4 cm, 50 g) home at (0, 0) plus 1 cm seeded
+the robot, y to its left): eye at (-0.50, 0, 0.40); cube (3.5 cm, 40 g) home at (0, 0) plus 1 cm seeded
 jitter per trial; the hand rests at (-0.30, -0.45, 0.50), out of the eye's view.
 
 Topics (``camera_left_optical`` is the eye's optical frame, which moves as the head turns; types written
@@ -78,7 +78,7 @@ OFFSETS_M: tuple[float, ...] = tuple(round(cm / 100.0, 2) for cm in range(-5, 6)
 TOOL_NAMES: tuple[str, ...] = tuple(tools.TOOLS)
 POSE_NAMES: tuple[str, ...] = tuple(tools.POSES)
 QUICK_TOOLS = ("stick", "hook", "rake")
-CUBE_SIZE, CUBE_MASS, CUBE_FRICTION = 0.04, 0.05, (0.50, 0.40)
+CUBE_SIZE, CUBE_MASS, CUBE_FRICTION = 0.035, 0.04, (0.50, 0.40)
 CUBE_COLOUR = (0.12, 0.62, 0.18)
 CUBE_HOME = (0.0, 0.0)
 CUBE_JITTER, CUBE_YAW_DEG = 0.01, 5.0
@@ -174,13 +174,14 @@ QUICK = Config(tools=QUICK_TOOLS, trials_per_pose=1, resolution=(320, 240))
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The protocol's options of ``afford record mar2015``."""
     group = parser.add_argument_group("mar2015 options")
-    group.add_argument("--tools", help=f"comma-separated tools (default all: {','.join(tools.TOOLS)}; "
-                                       f"--quick {','.join(QUICK_TOOLS)})")
-    group.add_argument("--poses", help=f"comma-separated grasps (default all: {','.join(tools.POSES)})")
-    group.add_argument("--trials-per-pose", type=int, help="trials (affordance vectors) per tool-pose "
-                                                           "(default 20, --quick 1)")
-    group.add_argument("--resolution", help="eye image size WxH (default 640x480, --quick 320x240)")
-    group.add_argument("--pull-speed", type=float, help="drag speed in m/s (default 0.15)")
+    group.add_argument("--tools", metavar="NAMES", help=f"comma-separated tools (default all: "
+                                                        f"{','.join(tools.TOOLS)}; --quick {','.join(QUICK_TOOLS)})")
+    group.add_argument("--poses", metavar="NAMES",
+                       help=f"comma-separated grasps (default all: {','.join(tools.POSES)})")
+    group.add_argument("--trials-per-pose", type=int, metavar="N",
+                       help="trials (affordance vectors) per tool-pose (default 20, --quick 1)")
+    group.add_argument("--resolution", metavar="WxH", help="eye image size (default 640x480, --quick 320x240)")
+    group.add_argument("--pull-speed", type=float, metavar="M/S", help="drag speed in m/s (default 0.15)")
 
 
 def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None,
@@ -421,8 +422,9 @@ def perform_pull(tool: str, pose: str, offset_m: float, seed: int, *, pull_speed
     """One pull of the closed loop: ``tool`` held in grasp ``pose`` approaches the cube ``offset_m`` metres
     to its side (+ = the robot's left) and drags it; returns the cube's planar displacement (m).
 
-    The stage is fresh and unrendered; the cube's home and the tracker noise come from ``seed`` as in a
-    recorded trial with that seed. Raises UnknownToolPose for an unknown tool or pose and InputError for an
+    The stage is fresh and unrendered (about 0.15 s); the cube's home comes from ``seed`` as in a recorded
+    trial with that seed, the tracker noise of the approach from the same generator, so the same arguments
+    give the same displacement. Raises UnknownToolPose for an unknown tool or pose and InputError for an
     offset beyond ±10 cm.
     """
     if not -0.10 <= offset_m <= 0.10:

@@ -118,10 +118,8 @@ class TrialAnalysis:
 
     row: dict[str, Any]
     tool: ToolView
-    offsets_m: np.ndarray
-    """(11,) approach offset of each pull, in the order of the schema's effect columns."""
     cube_before: np.ndarray
-    """(11, 2) table-frame cube position before each pull."""
+    """(11, 2) table-frame cube position before each pull (offsets −5 … +5 cm)."""
     cube_after: np.ndarray
     """(11, 2) table-frame cube position after each pull."""
 
@@ -159,9 +157,9 @@ def analyse_trial(bag: Bag, window: pipeline.TrialWindow, params: Params = PARAM
     camera = messages.intrinsics(info)
     roles = _roles(events, captures)
     tool = _tool_view(roles, poses, frames, camera, params)
-    trial_parameters = json.loads(start.parameters_json or "{}")
+    trial_parameters = _parameters(start)
     size = float(trial_parameters.get("cube", {}).get("size", params.cube_size_m))
-    offsets, before, after = _cube_positions(roles, frames, camera, size, params)
+    before, after = _cube_positions(roles, frames, camera, size, params)
     effects = np.hypot(*(after - before).T)
     tool_name = trial_parameters.get("tool", "")
     pose = trial_parameters.get("pose", "")
@@ -177,7 +175,7 @@ def analyse_trial(bag: Bag, window: pipeline.TrialWindow, params: Params = PARAM
     }
     row.update({f"tool_{name}": float(value) for name, value in zip(FEATURE_NAMES, tool.features, strict=True)})
     row.update({column: float(value) for column, value in zip(EFFECT_COLUMNS, effects, strict=True)})
-    return TrialAnalysis(row=row, tool=tool, offsets_m=offsets, cube_before=before, cube_after=after)
+    return TrialAnalysis(row=row, tool=tool, cube_before=before, cube_after=after)
 
 
 CONVERTER = pipeline.Converter(
@@ -228,7 +226,7 @@ def _pull_labels(events: list[tuple[int, Any]]) -> list[int | None]:
     labels: list[int | None] = []
     ordinal, current = -1, None
     for _, event in events:
-        parameters = json.loads(event.parameters_json or "{}")
+        parameters = _parameters(event)
         if event.phase == "pre_capture":
             ordinal += 1
             offsets = parameters.get("offsets_m", [cm / 100 for cm in OFFSETS_CM])
@@ -274,8 +272,8 @@ def _pixel(topic: str, stamped: list[tuple[int, Any]], view: Capture, frames: Tr
 
 
 def _cube_positions(roles: _Roles, frames: TransformBuffer, camera: np.ndarray, size: float,
-                    params: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Offsets (m) and the cube's table-frame positions before and after each of the eleven pulls."""
+                    params: Params) -> tuple[np.ndarray, np.ndarray]:
+    """The cube's table-frame positions before and after each of the eleven pulls."""
     missing = [cm for cm in OFFSETS_CM if len(roles.pulls.get(cm, {})) < 2]
     if missing:
         raise pipeline.TrialError(f"the trial lacks the before/after images of the pulls at "
@@ -290,7 +288,17 @@ def _cube_positions(roles: _Roles, frames: TransformBuffer, camera: np.ndarray, 
                 positions[which, column] = table_position(centre, camera, table_from_camera, size / 2)
             except CubeNotFound as error:
                 raise pipeline.TrialError(f"pull at {cm:+d} cm, {phase}: {error}") from None
-    return np.array(OFFSETS_CM) / 100.0, positions[0], positions[1]
+    return positions[0], positions[1]
+
+
+def _parameters(event: Any) -> dict[str, Any]:
+    try:
+        parameters = json.loads(event.parameters_json or "{}")
+    except json.JSONDecodeError as error:
+        raise pipeline.TrialError(f"the {event.phase} event's parameters_json is not JSON: {error}") from None
+    if not isinstance(parameters, dict):
+        raise pipeline.TrialError(f"the {event.phase} event's parameters_json is not a JSON object")
+    return parameters
 
 
 def _lookup(frames: TransformBuffer, target: str, source: str, log_time: int) -> np.ndarray:

@@ -151,3 +151,11 @@ def test_an_unknown_tool_on_the_command_line_is_one_line_and_exit_2(tmp_path: Pa
     code = cli.main(["record", "mar2015", "--out", str(tmp_path / "s"), "--quick", "--tools", "spoon"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "unknown tool 'spoon'" in err
+
+
+def test_rerecording_a_trial_gives_the_same_bytes(session: Path, tmp_path: Path) -> None:
+    again = tmp_path / session.name  # the session name is in every event
+    again.mkdir()
+    (again / "session.json").write_bytes((session / "session.json").read_bytes())
+    mar2015.record_session(again, **OPTIONS)
+    assert (again / "trial-00001.mcap").read_bytes() == (session / "trial-00001.mcap").read_bytes()

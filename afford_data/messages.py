@@ -258,4 +258,4 @@ def trial_event(time_ns: int, *, protocol: str, session: str, trial_index: int, 
     )
 
 
-TRIAL_PHASES = ("trial_start", "pre_capture", "action_start", "action_end", "post_capture", "trial_end")
+TRIAL_PHASES = ("trial_start", "tool_view", "pre_capture", "action_start", "action_end", "post_capture", "trial_end")

@@ -1,5 +1,5 @@
 # A trial boundary or phase, with the trial's parameters, on /afford/trial.
-# phase is one of: trial_start, pre_capture, action_start, action_end, post_capture, trial_end.
+# phase is one of: trial_start, tool_view, pre_capture, action_start, action_end, post_capture, trial_end.
 std_msgs/Header header
 string protocol
 string session

@@ -38,7 +38,7 @@ class RecursiveGridSearchSVC(ClassifierMixin, BaseEstimator):
     tol : stop when a round improves the best cross-validated accuracy by at most this (spec: 0.005).
     cv : folds of the stratified cross-validation (spec: 3; fewer when a class has fewer samples, ≥ 2).
     max_rounds : a bound on the number of rounds (the spec has none; rounds halve the step).
-    n_jobs : joblib workers over the γ values of a round (None = 1); results do not depend on it.
+    n_jobs : joblib threads over the γ values of a round (None = 1); results do not depend on it.
     random_state : shuffles the cross-validation folds (the same folds serve every grid point).
 
     Attributes
@@ -85,7 +85,7 @@ class RecursiveGridSearchSVC(ClassifierMixin, BaseEstimator):
             span, step = step, step / 2
             offsets = np.linspace(-span, span, self.n_points)
             log2_C, log2_gamma = centre[0] + offsets, centre[1] + offsets
-            columns = Parallel(n_jobs=self.n_jobs)(
+            columns = Parallel(n_jobs=self.n_jobs, prefer="threads")(  # libsvm releases the GIL
                 delayed(_gamma_column)(squared, y, folds, log2_C, g) for g in log2_gamma)
             scores = np.stack(columns, axis=1)
             self.search_rounds_.append({"log2_C": log2_C, "log2_gamma": log2_gamma, "scores": scores})

@@ -131,7 +131,7 @@ class CategoryDiscovery(ClusterMixin, BaseEstimator):
     max_iter : Lloyd iterations per replicate (MATLAB default 100).
     index : "somtoolbox" (the authors' ``db_index``) or "sklearn" (``davies_bouldin_score``).
     selection : "mode" or "global_min", as above.
-    n_jobs : processes over the K values (joblib; None = 1). Results do not depend on it.
+    n_jobs : threads over the K values (joblib; None = 1). Results do not depend on it.
     random_state : seeds every k-means++ draw (one derived seed per K).
 
     Attributes
@@ -162,7 +162,7 @@ class CategoryDiscovery(ClusterMixin, BaseEstimator):
         k_values = self._check_params(len(X))
         # One seed per K, drawn up front, so the result does not depend on n_jobs.
         seeds = check_random_state(self.random_state).randint(np.iinfo(np.int32).max, size=len(k_values))
-        per_k = Parallel(n_jobs=self.n_jobs)(
+        per_k = Parallel(n_jobs=self.n_jobs, prefer="threads")(  # numpy releases the GIL
             delayed(_rounds)(X, int(k), self.n_rounds, self.n_init, self.max_iter, int(seed))
             for k, seed in zip(k_values, seeds, strict=True))
         scores = {variant: np.stack([r[2][variant] for r in per_k], axis=1) for variant in VARIANTS}

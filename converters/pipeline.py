@@ -8,9 +8,12 @@ sha256, the trial's position in it, the converter version, its parameters and th
 converts only what is missing. A trial that cannot be converted is kept out of the table and listed,
 with its reason, in the table's metadata and in the returned :class:`ConversionSummary`.
 
-Exit semantics for the CLI: ``summary.exit_code`` is 0 when every trial converted (or failures were
-allowed), 1 when some failed. When no trial at all converts, :class:`ConversionFailed` (an AffordError,
-exit 2) is raised with one line, and no table is written.
+An input the reader could not read whole (truncated, a damaged chunk) still gives the trials that are
+sound in it; what it lost is listed as damage in the summary and the metadata.
+
+Exit semantics for the CLI: ``summary.exit_code`` is 0 when every trial converted from undamaged inputs
+(or failures were allowed), 1 otherwise. When no trial at all converts, :class:`ConversionFailed` (an
+AffordError, exit 2) is raised with one line, and no table is written.
 """
 
 from __future__ import annotations
@@ -163,62 +166,93 @@ def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: P
     out = Path(out)
     map_text = _topic_map_text(topic_map)
     found, failures = discover(inputs)
-    cache = RowCache(out, converter, map_text)
-    summary = ConversionSummary(out=out, allow_failures=allow_failures)
-    kept: dict[str, tuple[str, dict[str, Any]]] = {}
-    digests: dict[str, str] = {}
-    damaged: dict[str, str] = {}
     map_arg = str(topic_map) if topic_map is not None else None
+    collector = _Collector(RowCache(out, converter, map_text), failures)
     with make_executor(executor, workers=workers, address=address) as pool:
         plans = [outcome.value if outcome.ok else _Plan(found[outcome.index], error=outcome.error)
                  for outcome in pool.imap_unordered(_plan_input, [(s, map_arg) for s in found])]
-        tasks: list[tuple[_Task, str, str]] = []
-        for plan in sorted(plans, key=lambda p: p.source.name):
-            if plan.error is not None:
-                failures.append(Failure(plan.source.name, plan.error))
-                continue
-            digests[plan.source.name] = plan.digest
-            if plan.damage:
-                damaged[plan.source.name] = plan.damage
-            for window in plan.windows:
-                label = _label(plan.source, window, len(plan.windows))
-                if not window.complete:
-                    failures.append(Failure(label, "the recording ends before the trial's trial_end event "
-                                                   "(truncated or unfinished)"))
-                    continue
-                key = cache.key(plan.digest, window)
-                if (row := cache.get(key)) is not None:
-                    summary.cached += _keep(kept, failures, label, row)
-                else:
-                    tasks.append((_Task(converter, plan.source, window, map_arg), key, label))
-        progress = tqdm(total=len(tasks), unit="trial", desc=f"convert {converter.protocol}", disable=None)
-        with progress:
+        tasks = [(_Task(converter, source, window, map_arg), key, label)
+                 for source, window, key, label in collector.schedule(plans)]
+        with tqdm(total=len(tasks), unit="trial", desc=f"convert {converter.protocol}", disable=None) as progress:
             for outcome in pool.imap_unordered(_convert_task, [task for task, _, _ in tasks]):
                 task, key, label = tasks[outcome.index]
+                collector.converted(task.source, key, label,
+                                    outcome.value if outcome.ok else _Converted(None, str(outcome.error)))
                 progress.update()
-                result = outcome.value if outcome.ok else _Converted(None, str(outcome.error))
-                if result.damage:
-                    damaged[task.source.name] = result.damage
-                if result.row is None:
-                    failures.append(Failure(label, result.reason or "unknown error"))
-                    continue
-                if not result.damage:  # a row read from a damaged file is converted again next time
-                    cache.put(key, result.row)
-                summary.converted += _keep(kept, failures, label, result.row)
-    summary.failures = sorted(failures, key=lambda f: f.source)
-    summary.damaged = [Failure(source, reason) for source, reason in sorted(damaged.items())]
-    if not kept:
+    summary = collector.summary(out, allow_failures)
+    if not collector.kept:
         first = summary.failures[0] if summary.failures else Failure("inputs", "no trials found")
         raise ConversionFailed(f"no trial converted ({len(summary.failures)} failed); "
                                f"{first.source}: {first.reason}")
-    meta = {"converter": {"protocol": converter.protocol, "version": converter.version,
-                          "params": converter.params},
-            "topic_map": map_text or None, "sources": dict(sorted(digests.items()))}
-    write_table([row for _, row in kept.values()], out, converter.schema, provenance=provenance.collect(meta),
+    meta = {"converter": {"protocol": converter.protocol, "version": converter.version, "params": converter.params},
+            "topic_map": map_text or None, "sources": dict(sorted(collector.digests.items()))}
+    write_table([row for _, row in collector.kept.values()], out, converter.schema,
+                provenance=provenance.collect(meta),
                 extra_metadata={"failures": [{"source": f.source, "reason": f.reason} for f in summary.failures],
                                 "damaged": [{"source": d.source, "reason": d.reason} for d in summary.damaged]})
     summary.seconds = time.perf_counter() - started
     return summary
+
+
+class _Collector:
+    """The rows, failures, damaged inputs and source digests of one run, as plans and results come in."""
+
+    def __init__(self, cache: RowCache, failures: list[Failure]) -> None:
+        self.cache = cache
+        self.failures = failures
+        self.kept: dict[str, tuple[str, dict[str, Any]]] = {}
+        self.digests: dict[str, str] = {}
+        self.damaged: dict[str, str] = {}
+        self.counts = {"converted": 0, "cached": 0}
+
+    def schedule(self, plans: list[_Plan]) -> list[tuple[_Input, TrialWindow, str, str]]:
+        """(source, window, cache key, label) of the trials to convert; cached rows are taken now."""
+        pending = []
+        for plan in sorted(plans, key=lambda p: p.source.name):
+            if plan.error is not None:
+                self.failures.append(Failure(plan.source.name, plan.error))
+                continue
+            self.digests[plan.source.name] = plan.digest
+            if plan.damage:
+                self.damaged[plan.source.name] = plan.damage
+            for window in plan.windows:
+                label = _label(plan.source, window, len(plan.windows))
+                key = self.cache.key(plan.digest, window)
+                if not window.complete:
+                    self.failures.append(Failure(label, "the recording ends before the trial's trial_end event "
+                                                        "(truncated or unfinished)"))
+                elif (row := self.cache.get(key)) is not None:
+                    self.counts["cached"] += self._keep(label, row)
+                else:
+                    pending.append((plan.source, window, key, label))
+        return pending
+
+    def converted(self, source: _Input, key: str, label: str, result: _Converted) -> None:
+        """Take one trial task's result."""
+        if result.damage:
+            self.damaged[source.name] = result.damage
+        if result.row is None:
+            self.failures.append(Failure(label, result.reason or "unknown error"))
+            return
+        if not result.damage:  # a row read from a damaged file is converted again next time
+            self.cache.put(key, result.row)
+        self.counts["converted"] += self._keep(label, result.row)
+
+    def summary(self, out: Path, allow_failures: bool) -> ConversionSummary:
+        """What the run did so far."""
+        return ConversionSummary(out=out, converted=self.counts["converted"], cached=self.counts["cached"],
+                                 failures=sorted(self.failures, key=lambda f: f.source),
+                                 damaged=[Failure(s, r) for s, r in sorted(self.damaged.items())],
+                                 allow_failures=allow_failures)
+
+    def _keep(self, label: str, row: dict[str, Any]) -> int:
+        """Add ``row`` (1) unless its sample_id is taken: then the later trial fails as a duplicate (0)."""
+        sample_id = row["sample_id"]
+        if sample_id in self.kept:
+            self.failures.append(Failure(label, f"duplicate of {self.kept[sample_id][0]} (sample_id {sample_id})"))
+            return 0
+        self.kept[sample_id] = (label, row)
+        return 1
 
 
 def discover(inputs: Iterable[Path]) -> tuple[list[_Input], list[Failure]]:
@@ -307,17 +341,6 @@ def _label(source: _Input, window: TrialWindow, trials: int) -> str:
         return source.name
     index = window.trial_index if window.trial_index is not None else window.ordinal
     return f"{source.name}#trial{index}"
-
-
-def _keep(kept: dict[str, tuple[str, dict[str, Any]]], failures: list[Failure], label: str,
-          row: dict[str, Any]) -> int:
-    """Add ``row`` (1) unless its sample_id is taken: then the later trial fails as a duplicate (0)."""
-    sample_id = row["sample_id"]
-    if sample_id in kept:
-        failures.append(Failure(label, f"duplicate of {kept[sample_id][0]} (sample_id {sample_id})"))
-        return 0
-    kept[sample_id] = (label, row)
-    return 1
 
 
 def _plan_input(item: tuple[_Input, str | None]) -> _Plan:

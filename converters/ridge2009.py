@@ -4,7 +4,10 @@ Object properties (section 4.1) come from the pre-push stereo capture: the objec
 range data and the intensity image (:mod:`converters.perception.segmentation`), a quadric fitted to its
 range points gives two curvatures, and its intensity mask ten regionprops shape features. Effects
 (section 4.2) come from the front camera's video (:mod:`converters.ridge2009_video`): nine motion
-features of the tracked object in table coordinates and three appearance-change features.
+features of the tracked object in table coordinates and three appearance-change features. Image positions
+reach the table through the camera's intrinsics and its pose in ``/tf_static``, on the plane through the
+object's centre, anchored to that centre as the range data measured it before the push; the final
+position comes from a graph cut of the last frame seeded by the tracker, more exact than the tracker.
 
 Topics read (the ridge2009 table of docs/INTERNAL-API.md; ``/groundtruth/…`` never): ``/afford/trial``,
 ``/tf_static``, ``/stereo/left/image_raw``, ``/stereo/depth/image_raw``, ``/stereo/left/camera_info``,
@@ -66,6 +69,8 @@ class Params:
 
 
 PARAMS = Params()
+
+
 def convert(inputs: list[Path], out: Path, *, topic_map: Path | None = None, workers: int = 1,
             executor: str = "local", address: str | None = None,
             allow_failures: bool = False) -> pipeline.ConversionSummary:
@@ -84,12 +89,10 @@ class _Trial:
     """What one trial's messages hold, gathered while streaming through them."""
 
     start: Any = None
-    phases: dict[str, int] = field(default_factory=dict)
     stereo: dict[str, Any] = field(default_factory=dict)
     video_info: Any = None
     video_frame: str = ""
     video: VideoAnalysis | None = None
-    frame_times: list[int] = field(default_factory=list)
     object_features: dict[str, float] | None = None
     segmentation: Segmentation | None = None
 
@@ -112,7 +115,8 @@ def convert_trial(bag: Bag, window: pipeline.TrialWindow) -> dict[str, Any]:
 
 
 def analyse_trial(bag: Bag, window: pipeline.TrialWindow, params: Params = PARAMS) -> TrialAnalysis:
-    """Stream through one trial's messages and measure its features (see :func:`convert_trial`)."""
+    """Stream through one trial's messages and measure its features (see :func:`convert_trial`). Video
+    frames before the stereo capture are skipped: the tracker starts from the object the capture found."""
     tree = TransformTree()
     for _, _, message in bag.messages([TF_STATIC]):
         tree.add_message(message)
@@ -120,7 +124,7 @@ def analyse_trial(bag: Bag, window: pipeline.TrialWindow, params: Params = PARAM
     topics = [TRIAL, STEREO_IMAGE, STEREO_DEPTH, STEREO_INFO, VIDEO, VIDEO_INFO]
     for topic, log_time, message in bag.messages(topics, window.start_ns, window.end_ns):
         if topic == TRIAL:
-            _event(trial, log_time, message)
+            _event(trial, message)
         elif topic in (STEREO_IMAGE, STEREO_DEPTH, STEREO_INFO):
             trial.stereo.setdefault(topic, message)
             if trial.segmentation is None and len(trial.stereo) == 3:
@@ -131,7 +135,6 @@ def analyse_trial(bag: Bag, window: pipeline.TrialWindow, params: Params = PARAM
             trial.video = trial.video or VideoAnalysis(trial.segmentation, params.video, seed=_seed(trial))
             trial.video_frame = trial.video_frame or message.header.frame_id or DEFAULT_FRAMES[VIDEO]
             trial.video.add(log_time, messages.array_from_image(message))
-            trial.frame_times.append(log_time)
         if trial.video is not None and trial.video.camera is None and trial.video_info is not None:
             trial.video.camera = _camera(tree, trial)
     return _analysis(trial)
@@ -143,12 +146,11 @@ CONVERTER = pipeline.Converter(
 )
 
 
-def _event(trial: _Trial, log_time: int, event: Any) -> None:
+def _event(trial: _Trial, event: Any) -> None:
     if event.protocol and event.protocol != PROTOCOL:
         raise pipeline.TrialError(f"recorded with protocol {event.protocol!r}, not {PROTOCOL!r}")
     if event.phase == "trial_start" or trial.start is None:
         trial.start = event
-    trial.phases.setdefault(event.phase, log_time)
 
 
 def _seed(trial: _Trial) -> int:
@@ -194,37 +196,38 @@ def _analysis(trial: _Trial) -> TrialAnalysis:
         raise pipeline.TrialError(f"no stereo capture in the trial (missing {', '.join(missing)})")
     if trial.video is None:
         raise pipeline.TrialError("no video frames in the trial after its stereo capture")
-    _check_frame_gaps(trial.frame_times)
     try:
         result = trial.video.finish()
     except SegmentationError as error:
         raise pipeline.TrialError(f"video analysis failed: {error}") from None
+    _check_frame_gaps(result.times_ns)
     camera = trial.video.camera
     assert camera is not None
     track = _table_track(trial.segmentation, camera, result)
-    times_s = (result.times_ns - result.times_ns[0]) / 1e9
-    motion = motion_features(times_s, track, result.motion_start)
-    colour, edge, product = result.appearance
+    motion = motion_features((result.times_ns - result.times_ns[0]) / 1e9, track, result.motion_start)
     effect = {name: motion[name] for name in MOTION_FEATURES}
-    effect["final_x"], effect["final_y"] = (float(v) for v in _final_position(trial.segmentation, camera, result))
-    effect.update(color_hist_diff=colour, edge_hist_diff=edge, color_edge_product=product)
-    start = trial.start
-    extra = json.loads(start.parameters_json or "{}")
-    object_id = start.object_id
-    row: dict[str, Any] = {
-        "sample_id": f"{start.session}/{int(start.trial_index):05d}",
-        "protocol": PROTOCOL,
-        "session": start.session,
-        "trial_index": int(start.trial_index),
-        "object": object_id,
-        "push_index": int(extra.get("push_index", start.trial_index)),
-        "seed": int(start.seed),
-        "affordance": extra.get("affordance", PAPER_AFFORDANCES.get(object_id)),
-    }
+    effect["final_x"], effect["final_y"] = _final_position(trial.segmentation, camera, result)
+    effect.update(zip(("color_hist_diff", "edge_hist_diff", "color_edge_product"), result.appearance, strict=True))
+    row = _identity(trial.start)
     row.update({f"object_{name}": float(trial.object_features[name])
                 for name in ("curvature_1", "curvature_2", *SHAPE_FEATURES)})
     row.update({f"effect_{name}": float(value) for name, value in effect.items()})
     return TrialAnalysis(row=row, segmentation=trial.segmentation, camera=camera, video=result, track_xy=track)
+
+
+def _identity(start: Any) -> dict[str, Any]:
+    """The row's identity, factors and label, from the trial's first event."""
+    extra = json.loads(start.parameters_json or "{}")
+    return {
+        "sample_id": f"{start.session}/{int(start.trial_index):05d}",
+        "protocol": PROTOCOL,
+        "session": start.session,
+        "trial_index": int(start.trial_index),
+        "object": start.object_id,
+        "push_index": int(extra.get("push_index", start.trial_index)),
+        "seed": int(start.seed),
+        "affordance": extra.get("affordance", PAPER_AFFORDANCES.get(start.object_id)),
+    }
 
 
 def _table_track(segmentation: Segmentation, camera: CameraModel, result: VideoResult) -> np.ndarray:
@@ -241,13 +244,14 @@ def _table_track(segmentation: Segmentation, camera: CameraModel, result: VideoR
     return raw + (centre[:2] - resting.mean(axis=0))
 
 
-def _final_position(segmentation: Segmentation, camera: CameraModel, result: VideoResult) -> np.ndarray:
+def _final_position(segmentation: Segmentation, camera: CameraModel, result: VideoResult) -> tuple[float, float]:
     """Where the object ended: the last frame's segmentation centroid on the table, anchored like the track
     but by the first frame's segmentation centroid (two graph cuts share their bias)."""
     centre = _stereo_centre(segmentation, camera)
     centroids = np.array([_centroid(result.first_mask), _centroid(result.final_mask)])
     first, final = table_track(centroids, camera.matrix, camera.table_from_colour, float(centre[2]))
-    return final + (centre[:2] - first)
+    x, y = final + (centre[:2] - first)
+    return float(x), float(y)
 
 
 def _stereo_centre(segmentation: Segmentation, camera: CameraModel) -> np.ndarray:
@@ -259,10 +263,11 @@ def _centroid(mask: np.ndarray) -> tuple[float, float]:
     return float(cols.mean()), float(rows.mean())
 
 
-def _check_frame_gaps(times: list[int]) -> None:
+def _check_frame_gaps(times: np.ndarray) -> None:
+    """TrialError when the video lost frames (a damaged recording skips whole chunks of them)."""
     if len(times) < 3:
         return
-    steps = np.diff(np.asarray(times, dtype=np.int64))
+    steps = np.diff(times)
     period = float(np.median(steps))
     if period > 0 and steps.max() > MAX_FRAME_GAP * period:
         at = int(np.argmax(steps))

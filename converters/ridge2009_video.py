@@ -4,7 +4,7 @@ Frames arrive one at a time. The first ``learning_frames`` are kept to learn the
 the object is segmented in the first frame by a graph cut seeded with the stereo segmentation projected
 into this camera, the particle filter and the appearance meter start, and every later frame is processed
 and dropped. Only per-frame scalars (times, image positions, foreground areas, histogram differences)
-accumulate.
+accumulate, and the last frame, which a graph cut seeded by the tracker's last ellipse segments at the end.
 """
 
 from __future__ import annotations
@@ -169,12 +169,12 @@ class VideoAnalysis:
         inverse ratio of the depths at which the rays meet the plane through the object's centre."""
         camera = self.camera
         assert camera is not None
-        centre = apply(camera.table_from_stereo, self._segmentation.centre()[None])[0]
+        height = float(apply(camera.table_from_stereo, self._segmentation.centre()[None])[0, 2])
+        colour_from_table = invert(camera.table_from_colour)
 
         def depth(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-            rays = pixel_rays(camera.matrix, u, v)
-            points = intersect_plane(camera.table_from_colour, rays, float(centre[2]))
-            return apply(invert(camera.table_from_colour), points)[:, 2]
+            points = intersect_plane(camera.table_from_colour, pixel_rays(camera.matrix, u, v), height)
+            return apply(colour_from_table, points)[:, 2]
 
         start_depth = float(depth(np.array([start.u]), np.array([start.v]))[0])
         return lambda u, v: start_depth / np.maximum(depth(u, v), 1e-3)

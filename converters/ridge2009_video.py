@@ -90,6 +90,7 @@ class VideoAnalysis:
         self._background: BackgroundModel | None = None
         self._first_mask: np.ndarray | None = None
         self._last: tuple[np.ndarray, Ellipse] | None = None
+        self._start_major = 1.0
 
     def add(self, time_ns: int, frame: np.ndarray) -> None:
         """Process one ``rgb8`` frame (frames must come in time order)."""
@@ -133,6 +134,7 @@ class VideoAnalysis:
         background_bins = p.colour.quantise(self._background.image)
         background_bins[unknown] = p.colour.count
         start = ellipse_from_mask(mask)
+        self._start_major = start.major
         self._tracker = ParticleFilterTracker(bins, background_bins, start, p.colour.count, p.tracker,
                                               seed=self._seed, perspective=self._perspective(start))
         self._appearance = AppearanceMeter(bins, mask, p.colour.count, p.appearance)
@@ -146,7 +148,7 @@ class VideoAnalysis:
         estimate = self._tracker.step(bins)
         centre = (estimate.ellipse.u, estimate.ellipse.v)
         grey = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
-        self._appearance.update(bins, grey, centre)
+        self._appearance.update(bins, grey, centre, estimate.ellipse.major / self._start_major)
         self._times.append(time_ns)
         self._centres.append(centre)
         self._last = (frame, estimate.ellipse)

@@ -66,9 +66,10 @@ class AppearanceMeter:
         self.colour_differences: list[float] = []
         self.edge_differences: list[float] = []
 
-    def localise(self, bins: np.ndarray, centre: tuple[float, float]) -> Rect:
-        """The inner rectangle: mean shift on the back-projection in a window around ``centre``."""
-        w, h = self._size
+    def localise(self, bins: np.ndarray, centre: tuple[float, float], size: float = 1.0) -> Rect:
+        """The inner rectangle: mean shift on the back-projection in a window around ``centre``; ``size``
+        scales the object's first-frame box (it grows as the object nears the camera)."""
+        w, h = (max(1, round(size * side)) for side in self._size)
         scale = self.params.window_scale
         window = clip_rect((round(centre[0] - scale * w / 2), round(centre[1] - scale * h / 2),
                             round(scale * w), round(scale * h)), bins.shape)
@@ -81,9 +82,9 @@ class AppearanceMeter:
         _, (x, y, rw, rh) = cv2.meanShift(back, start, criteria)
         return x + wx, y + wy, rw, rh
 
-    def update(self, bins: np.ndarray, grey: np.ndarray, centre: tuple[float, float]) -> Rect:
+    def update(self, bins: np.ndarray, grey: np.ndarray, centre: tuple[float, float], size: float = 1.0) -> Rect:
         """Localise the object in this frame and record its histogram differences to the previous one."""
-        x, y, w, h = self.localise(bins, centre)
+        x, y, w, h = self.localise(bins, centre, size)
         plane = np.ascontiguousarray(bins[y:y + h, x:x + w], dtype=np.uint8)
         colour = cv2.calcHist([plane], [0], None, [self._bin_count], [0, self._bin_count])
         edges = self._edge_histogram(np.ascontiguousarray(grey[y:y + h, x:x + w]))

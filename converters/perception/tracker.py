@@ -2,8 +2,8 @@
 
 Written by hand because no library in the stack offers one (OpenCV's trackers are single-hypothesis and
 cannot weigh the background image in). It follows the trackers ridge2009 builds on: particles are ellipses
-(centre, velocity, scale) whose colour histograms, sampled with an Epanechnikov kernel (one per quadrant
-of the ellipse), are compared with the object's reference histograms by the Bhattacharyya distance (Pérez
+(centre, velocity, scale) whose colour histograms, sampled with an Epanechnikov kernel (one per part of a
+4 × 2 division of the ellipse), are compared with the object's reference histograms by the Bhattacharyya distance (Pérez
 et al. 2002). The same region of the background image gives a second histogram, and the likelihood is
 weighed by the odds that the region looks more like the object than like the background there: a
 hypothesis that merely looks like the background is penalised (after Kristan et al.), one that only differs
@@ -28,7 +28,7 @@ class TrackerParams:
 
     particles: int = 150
     grid: int = 13
-    quadrants: bool = True
+    parts: tuple[int, int] = (4, 2)
     likelihood_sigma: float = 0.12
     background_weight: float = 1.0
     position_noise: float = 0.06
@@ -52,14 +52,6 @@ class Ellipse:
     major: float
     minor: float
     angle: float
-
-    def bounding_box(self, scale: float = 1.0) -> tuple[int, int, int, int]:
-        """(x, y, width, height) of the axis-aligned box around the ellipse grown by ``scale``."""
-        c, s = np.cos(self.angle), np.sin(self.angle)
-        half_w = scale * np.hypot(self.major * c, self.minor * s)
-        half_h = scale * np.hypot(self.major * s, self.minor * c)
-        x0, y0 = int(np.floor(self.u - half_w)), int(np.floor(self.v - half_h))
-        return x0, y0, int(np.ceil(self.u + half_w)) - x0 + 1, int(np.ceil(self.v + half_h)) - y0 + 1
 
 
 @dataclass(frozen=True)
@@ -109,10 +101,14 @@ class ParticleFilterTracker:
         gx, gy = np.meshgrid(axis, axis)
         inside = gx**2 + gy**2 < 1.0
         unit = np.column_stack([gx[inside], gy[inside]])
-        # With quadrants, each quarter of the ellipse has its own histogram: the layout of colours then
-        # pins the ellipse down on an evenly coloured object, where one histogram would let it slide.
-        self._part = ((unit[:, 0] > 0) + 2 * (unit[:, 1] > 0)) if self.params.quadrants else np.zeros(len(unit), int)
-        self._parts = int(self._part.max()) + 1
+        # The ellipse is cut into parts (along its major and minor axes), each with its own histogram: the
+        # layout of colours then pins the ellipse down on an evenly coloured object, where one histogram
+        # would let it slide.
+        along, across = self.params.parts
+        column = np.minimum(((unit[:, 0] + 1) / 2 * along).astype(int), along - 1)
+        row = np.minimum(((unit[:, 1] + 1) / 2 * across).astype(int), across - 1)
+        self._part = column * across + row
+        self._parts = along * across
         self._kernel = 1.0 - (unit**2).sum(axis=1)
         self._kernel /= np.bincount(self._part, weights=self._kernel)[self._part]
         c, s = np.cos(start.angle), np.sin(start.angle)

@@ -44,7 +44,7 @@ METRIC_TITLES = {
     "k_best": "K_best (SOM-Toolbox DB index, most frequent winner)",
     "k_best_sklearn_db": "K_best (scikit-learn DB index, most frequent winner)",
     "action_goal_accuracy": "Action selection: cube displaced > 5 cm (offline)",
-    "action_effect_error": "Action selection: |predicted − recorded| effect [m] (offline)",
+    "action_effect_error": "Action selection: mean absolute effect error at the chosen offset [m] (offline)",
 }
 EFFECT_CAP_M, EFFECT_CAP_VALUE_M = 0.4, 0.3  # spec §6.1: displacements above 0.4 m are replaced by 0.3 m
 GOAL_DISPLACEMENT_M = 0.05  # paper §III-C: "displaced" = moved more than 5 cm
@@ -208,25 +208,15 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
             train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
             prototypes = discovery.cluster_centers_ if key == "leave_one_out" else None
             fitted = model(next(fold_seeds), prototypes).fit(X[train], Y[train])
-            truth, guess = fitted.category_of_effect(Y[test]), fitted.predict_category(X[test])
+            record, truth, guess = _score_fold(fitted, X[test], Y[test], with_actions=key == "prediction")
             aligned = _alignment(fitted.prototypes_, discovery.cluster_centers_)
             np.add.at(confusion[key], (aligned[truth], aligned[guess]), 1)
-            accuracy, error = float(np.mean(truth == guess)), rmse(Y[test], fitted.predict(X[test]))
             prefix = "prediction" if key == "prediction" else "loo"
-            scores[f"{prefix}_accuracy"].append(accuracy)
-            scores[f"{prefix}_rmse"].append(error)
-            record = {"name": fold.name, "n_train": len(train), "n_test": len(test), "accuracy": accuracy,
-                      "rmse": error, "held_out": sorted(set(groups[test])) if key == "leave_one_out" else None,
-                      "svm": {k: float(v) for k, v in fitted.classifier_.best_params_.items()}}
-            if key == "prediction":  # Table II offline: act on the prediction, read the recorded effect
-                action = fitted.select_action(X[test])
-                achieved = Y[test][np.arange(len(test)), action]
-                predicted = fitted.predict(X[test])[np.arange(len(test)), action]
-                record["action_goal_accuracy"] = float(np.mean(achieved > GOAL_DISPLACEMENT_M))
-                record["action_effect_error"] = float(np.mean(np.abs(predicted - achieved)))
-                for name in ("action_goal_accuracy", "action_effect_error"):
-                    scores[name].append(record[name])
-            folds[key].append(record)
+            for name, value in record.items():
+                scores[name if name.startswith("action") else f"{prefix}_{name}"].append(value)
+            folds[key].append({"name": fold.name, "n_train": len(train), "n_test": len(test), **record,
+                               "held_out": sorted(set(groups[test])) if key == "leave_one_out" else None,
+                               "svm": {k: float(v) for k, v in fitted.classifier_.best_params_.items()}})
 
     sklearn_best = int(discovery.k_values_[np.argmax(discovery.winner_counts_["sklearn"])])
     metrics = {name: _metric(values, PAPER[name]) for name, values in scores.items()}
@@ -266,6 +256,21 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     figures = mar2015_report.figures(out / "figures", discovery, results)
     write_atomic(out / "results.md", mar2015_report.report(results, figures, METRIC_TITLES).encode())
     return results
+
+
+def _score_fold(model: ToolAffordanceModel, X: np.ndarray, Y: np.ndarray, *, with_actions: bool
+                ) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
+    """Accuracy and rMSE on held-out trials (and, ``with_actions``, the offline Table II measures: act on
+    the prediction, read the recorded effect of that action); the true and predicted categories."""
+    truth, guess = model.category_of_effect(Y), model.predict_category(X)
+    predicted = model.prototypes_[guess]
+    record = {"accuracy": float(np.mean(truth == guess)), "rmse": rmse(Y, predicted)}
+    if with_actions:
+        action, rows = model.select_action(X), np.arange(len(Y))
+        achieved = Y[rows, action]
+        record["action_goal_accuracy"] = float(np.mean(achieved > GOAL_DISPLACEMENT_M))
+        record["action_effect_error"] = float(np.mean(np.abs(predicted[rows, action] - achieved)))
+    return record, truth, guess
 
 
 def _alignment(prototypes: np.ndarray, reference: np.ndarray) -> np.ndarray:

@@ -43,14 +43,16 @@ def batched_kmeans(X: np.ndarray, n_clusters: int, n_runs: int, *, random_state:
     if not 1 <= n_clusters <= n:
         raise ValueError(f"n_clusters must be in 1 … {n} (the number of samples), got {n_clusters}")
     rng = check_random_state(random_state)
-    parts = [_kmeans_chunk(X, n_clusters, min(chunk_size, n_runs - start), rng, max_iter)
+    squared = ((X[:, None, :] - X[None, :, :]) ** 2).sum(axis=2)  # k-means++ picks centres among the points
+    parts = [_kmeans_chunk(X, squared, n_clusters, min(chunk_size, n_runs - start), rng, max_iter)
              for start in range(0, n_runs, chunk_size)]
     return KMeansRuns(*(np.concatenate(field) for field in zip(*parts, strict=True)))
 
 
-def _kmeans_chunk(X: np.ndarray, k: int, runs: int, rng: np.random.RandomState, max_iter: int) -> KMeansRuns:
+def _kmeans_chunk(X: np.ndarray, squared: np.ndarray, k: int, runs: int, rng: np.random.RandomState,
+                  max_iter: int) -> KMeansRuns:
     n, d = X.shape
-    centers = _kmeans_plus_plus(X, k, runs, rng)
+    centers = _kmeans_plus_plus(X, squared, k, runs, rng)
     labels = np.empty((runs, n), dtype=np.int64)
     n_iter = np.zeros(runs, dtype=np.int64)
     # Scores ‖c‖² − 2 c·x rank the centres for each point as squared distances do: one GEMM per iteration.
@@ -74,9 +76,10 @@ def _kmeans_chunk(X: np.ndarray, k: int, runs: int, rng: np.random.RandomState, 
     return KMeansRuns(centers, labels, inertia, n_iter)
 
 
-def _kmeans_plus_plus(X: np.ndarray, k: int, runs: int, rng: np.random.RandomState) -> np.ndarray:
+def _kmeans_plus_plus(X: np.ndarray, squared: np.ndarray, k: int, runs: int, rng: np.random.RandomState
+                      ) -> np.ndarray:
+    """Initial centres of ``runs`` runs; ``squared`` (n, n) holds the squared distances between points."""
     n = len(X)
-    squared = ((X[:, None, :] - X[None, :, :]) ** 2).sum(axis=2)  # (n, n); every candidate centre is a point
     chosen = np.empty((runs, k), dtype=np.int64)
     chosen[:, 0] = rng.randint(n, size=runs)
     nearest = squared[chosen[:, 0]]  # (runs, n) squared distance to the nearest chosen centre

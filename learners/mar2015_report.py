@@ -29,7 +29,7 @@ def figures(directory: Path, discovery: CategoryDiscovery, results: dict[str, An
         best = k_values[np.argmax(counts)]
         ax.bar(k_values, counts, color=["C3" if k == best else "C0" for k in k_values])
         ax.set(xticks=k_values, xlabel="K", ylabel="rounds won" if i == 0 else "", title=title)
-    fig.suptitle(f"K_best over {discovery.n_rounds} k-means rounds (paper Fig. 6: K_best = 3)")
+    fig.suptitle(f"K_best over {discovery.n_rounds} k-means rounds (paper Fig. 6: K_best = 3)", y=1.03)
     fig.savefig(directory / _FILES["k_best"], dpi=120, bbox_inches="tight")
 
     offsets = results["config"]["offsets_cm"]
@@ -56,7 +56,7 @@ def figures(directory: Path, discovery: CategoryDiscovery, results: dict[str, An
         ticks = confusion["labels"]
         ax.set(xticks=ticks, yticks=ticks, xlabel="predicted category", title=title,
                ylabel="category of the recorded effects" if i == 0 else "")
-    fig.suptitle("Held-out trials, pooled over folds (categories aligned to the discovered prototypes)")
+    fig.suptitle("Held-out trials, pooled over folds (categories aligned to the discovered prototypes)", y=1.03)
     fig.savefig(directory / _FILES["confusion"], dpi=120, bbox_inches="tight")
 
     folds = results["folds"]["leave_one_out"]
@@ -91,7 +91,8 @@ def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, 
     ]
     for name, metric in metrics.items():
         ours = f"{cell(name, metric['mean'])} ± {cell(name, metric['std'])}"
-        lines.append(f"| {titles[name]} (`{name}`) | {cell(name, metric['paper'])} | {ours} |")
+        title = titles[name].replace("|", "\\|")
+        lines.append(f"| {title} (`{name}`) | {cell(name, metric['paper'])} | {ours} |")
     lines += [
         "",
         "- Accuracy: predicted category = the category of the recorded affordance vector (its nearest "

@@ -154,18 +154,16 @@ def _object_cluster(points: np.ndarray, pixels: np.ndarray, above: np.ndarray, s
         raise SegmentationError(f"only {len(candidates)} range points stand above the table plane")
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[candidates]))
     labels = np.asarray(cloud.cluster_dbscan(eps=params.cluster_eps_m, min_points=params.cluster_min_points))
-    best: tuple[bool, int, int] | None = None
+    clusters = []
     for label in range(int(labels.max(initial=-1)) + 1):
         members = candidates[labels == label]
         rows, cols = np.divmod(pixels[members], shape[1])
-        clear = bool(rows.min() > 0 and cols.min() > 0 and rows.max() < shape[0] - 1
-                     and cols.max() < shape[1] - 1)
-        key = (clear, len(members), -label)
-        if best is None or key > best:
-            best = key
-    if best is None or best[1] < params.min_object_points:
+        clear = rows.min() > 0 and cols.min() > 0 and rows.max() < shape[0] - 1 and cols.max() < shape[1] - 1
+        if len(members) >= params.min_object_points:
+            clusters.append((bool(clear), len(members), members))
+    if not clusters:
         raise SegmentationError("no cluster of range points above the table is large enough to be the object")
-    return candidates[labels == -best[2]]
+    return max(clusters, key=lambda cluster: cluster[:2])[2]
 
 
 def _graph_cut(intensity: np.ndarray, height_image: np.ndarray, valid: np.ndarray, coarse: np.ndarray,

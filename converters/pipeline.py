@@ -107,7 +107,7 @@ class ConversionSummary:
 
     @property
     def exit_code(self) -> int:
-        """0 when every trial converted or failures were allowed, else 1."""
+        """0 when every trial converted from undamaged inputs, or failures were allowed; else 1."""
         return 0 if self.ok or self.allow_failures else 1
 
     @property
@@ -134,6 +134,8 @@ class _Input:
 
 @dataclass(frozen=True)
 class _Plan:
+    """An input's sha256 and trials, or why it cannot be read; and what the reader lost in it."""
+
     source: _Input
     digest: str = ""
     windows: tuple[TrialWindow, ...] = ()
@@ -152,6 +154,8 @@ class _Converted:
 
 @dataclass(frozen=True)
 class _Task:
+    """One trial to convert in a worker."""
+
     converter: Converter
     source: _Input
     window: TrialWindow

@@ -19,8 +19,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from converters.perception.colour import bhattacharyya_distance
-
 
 @dataclass(frozen=True)
 class TrackerParams:
@@ -118,18 +116,21 @@ class ParticleFilterTracker:
         self._state = np.zeros((n, 5))
         self._state[:, 0], self._state[:, 1], self._state[:, 4] = start.u, start.v, 1.0
         self._weights = np.full(n, 1.0 / n)
-        self._reference = self._histograms(first_bins, self._state[:1])[0]
+        self._root_reference = np.sqrt(self._histograms(first_bins, self._state[:1], np.ones(1))[0])
 
     def step(self, bins: np.ndarray) -> Estimate:
         """Predict, weigh against frame ``bins``, estimate, and resample when the weights degenerate."""
         if bins.shape != self._shape:
             raise ValueError(f"frame of shape {bins.shape}, the tracker was started on {self._shape}")
         self._predict()
-        hypotheses = self._histograms(bins, self._state)
-        backgrounds = self._histograms(self._background, self._state)
+        scales = self._scales(self._state)
+        hypotheses = self._histograms(bins, self._state, scales)
+        backgrounds = self._histograms(self._background, self._state, scales)
         scale = 2.0 * self.params.likelihood_sigma**2
-        d_object = (bhattacharyya_distance(hypotheses, self._reference) ** 2).mean(axis=1) / scale
-        d_background = (bhattacharyya_distance(hypotheses, backgrounds) ** 2).mean(axis=1) / scale
+        # Squared Bhattacharyya distances 1 - Σ sqrt(p q), averaged over the ellipse's parts.
+        root = np.sqrt(hypotheses)
+        d_object = (1.0 - (root * self._root_reference).sum(axis=2)).clip(0.0).mean(axis=1) / scale
+        d_background = (1.0 - (root * np.sqrt(backgrounds)).sum(axis=2)).clip(0.0).mean(axis=1) / scale
         # Object likelihood times the odds that the region is the object rather than the background.
         log_likelihood = -d_object - self.params.background_weight * np.logaddexp(0.0, d_object - d_background)
         log_weights = np.log(self._weights) + log_likelihood
@@ -137,8 +138,8 @@ class ParticleFilterTracker:
         weights = np.exp(log_weights)
         self._weights = weights / weights.sum()
         mean = self._weights @ self._state
-        estimate_histogram = self._histograms(bins, mean[None])[0]
-        confidence = 1.0 - float((bhattacharyya_distance(estimate_histogram, self._reference) ** 2).mean())
+        estimate_histogram = self._histograms(bins, mean[None], self._scales(mean[None]))[0]
+        confidence = float((np.sqrt(estimate_histogram) * self._root_reference).sum(axis=1).mean())
         if 1.0 / np.sum(self._weights**2) < 0.5 * len(self._weights):
             self._resample()
         start, scale = self._start, float(self._scales(mean[None])[0])
@@ -163,10 +164,11 @@ class ParticleFilterTracker:
         state[:, :2] += step
         state[:, 4] = np.clip(state[:, 4] * np.exp(noise[:, 4] * p.scale_noise), *p.scale_limits)
 
-    def _histograms(self, bins: np.ndarray, states: np.ndarray) -> np.ndarray:
-        """Kernel-weighted colour histograms, (states, parts, bins) each summing to 1, of the ellipses."""
+    def _histograms(self, bins: np.ndarray, states: np.ndarray, scales: np.ndarray) -> np.ndarray:
+        """Kernel-weighted colour histograms, (states, parts, bins) each summing to 1, of the ellipses of
+        ``states`` at image ``scales``."""
         height, width = bins.shape
-        points = states[:, None, :2] + self._scales(states)[:, None, None] * self._offsets[None]
+        points = states[:, None, :2] + scales[:, None, None] * self._offsets[None]
         cols = np.clip(np.rint(points[..., 0]).astype(np.int64), 0, width - 1)
         rows = np.clip(np.rint(points[..., 1]).astype(np.int64), 0, height - 1)
         group = np.arange(len(states))[:, None] * self._parts + self._part[None]

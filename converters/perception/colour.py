@@ -37,8 +37,3 @@ class ColourBins:
         chromatic = (hsv[..., 1] >= self.min_saturation) & (hsv[..., 2] >= self.min_value)
         return np.where(chromatic, hue * self.sat_bins + sat, self.hue_bins * self.sat_bins + val)
 
-
-def bhattacharyya_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """``sqrt(1 - Σ sqrt(p q))`` along the last axis of normalised histograms (broadcasting)."""
-    coefficient = np.sqrt(p * q).sum(axis=-1)
-    return np.sqrt(np.clip(1.0 - coefficient, 0.0, 1.0))

@@ -10,7 +10,7 @@ import pytest
 
 from converters.perception.appearance import AppearanceMeter, bhattacharyya
 from converters.perception.background import BackgroundModel, motion_start
-from converters.perception.colour import ColourBins, bhattacharyya_distance
+from converters.perception.colour import ColourBins
 from converters.perception.geometry import rigid
 from converters.perception.motion import MOTION_FEATURES, motion_features, smooth, table_track
 from converters.perception.tracker import Ellipse, ParticleFilterTracker, TrackerParams, ellipse_from_mask
@@ -69,14 +69,12 @@ def test_ellipse_from_mask_has_the_mask_moments() -> None:
     assert np.degrees(ellipse.angle) % 180 == pytest.approx(30, abs=2)
 
 
-def test_colour_bins_and_bhattacharyya() -> None:
+def test_colour_bins_split_grey_from_chromatic_pixels() -> None:
     grey = np.full((4, 4, 3), 128, np.uint8)
     red = np.zeros((4, 4, 3), np.uint8)
     red[..., 0] = 200
     assert BINS.quantise(grey).min() >= BINS.hue_bins * BINS.sat_bins
     assert BINS.quantise(red).max() < BINS.hue_bins * BINS.sat_bins
-    p, q = np.array([0.5, 0.5, 0.0]), np.array([0.0, 0.0, 1.0])
-    assert bhattacharyya_distance(p, p) == pytest.approx(0.0) and bhattacharyya_distance(p, q) == pytest.approx(1.0)
 
 
 def test_background_model_and_motion_start(ellipse_video) -> None:

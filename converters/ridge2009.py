@@ -54,6 +54,9 @@ PAPER_AFFORDANCES = {
 }
 # A gap of more than this many frame periods means video frames were lost (a damaged recording).
 MAX_FRAME_GAP = 3.0
+# The last frame's segmentation is trusted for the final position when its area is within this range of
+# the first frame's, scaled by the tracker's change of image scale.
+FINAL_AREA_RANGE = (0.6, 1.6)
 
 
 @dataclass(frozen=True)
@@ -206,7 +209,7 @@ def _analysis(trial: _Trial) -> TrialAnalysis:
     track = _table_track(trial.segmentation, camera, result)
     motion = motion_features((result.times_ns - result.times_ns[0]) / 1e9, track, result.motion_start)
     effect = {name: motion[name] for name in MOTION_FEATURES}
-    effect["final_x"], effect["final_y"] = _final_position(trial.segmentation, camera, result)
+    effect["final_x"], effect["final_y"] = _final_position(trial.segmentation, camera, result, track)
     effect.update(zip(("color_hist_diff", "edge_hist_diff", "color_edge_product"), result.appearance, strict=True))
     row = _identity(trial.start)
     row.update({f"object_{name}": float(trial.object_features[name])
@@ -244,9 +247,15 @@ def _table_track(segmentation: Segmentation, camera: CameraModel, result: VideoR
     return raw + (centre[:2] - resting.mean(axis=0))
 
 
-def _final_position(segmentation: Segmentation, camera: CameraModel, result: VideoResult) -> tuple[float, float]:
+def _final_position(segmentation: Segmentation, camera: CameraModel, result: VideoResult,
+                    track: np.ndarray) -> tuple[float, float]:
     """Where the object ended: the last frame's segmentation centroid on the table, anchored like the track
-    but by the first frame's segmentation centroid (two graph cuts share their bias)."""
+    but by the first frame's segmentation centroid (two graph cuts share their bias). When that
+    segmentation's area does not fit the object's (seen at the tracker's scale), as when the object is
+    partly out of view, the track's end stands in."""
+    first_area = np.count_nonzero(result.first_mask) * result.final_scale**2
+    if not FINAL_AREA_RANGE[0] <= np.count_nonzero(result.final_mask) / first_area <= FINAL_AREA_RANGE[1]:
+        return float(track[-1, 0]), float(track[-1, 1])
     centre = _stereo_centre(segmentation, camera)
     centroids = np.array([_centroid(result.first_mask), _centroid(result.final_mask)])
     first, final = table_track(centroids, camera.matrix, camera.table_from_colour, float(centre[2]))

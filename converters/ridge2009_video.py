@@ -70,6 +70,8 @@ class VideoResult:
     first_mask: np.ndarray
     final_mask: np.ndarray
     """The object in the last frame: a graph cut seeded by the tracker's last ellipse."""
+    final_scale: float
+    """The tracker's image scale of the object in the last frame, relative to the first."""
 
 
 class VideoAnalysis:
@@ -118,7 +120,8 @@ class VideoAnalysis:
         return VideoResult(times_ns=np.array(self._times, dtype=np.int64), centres_px=np.array(self._centres),
                            foreground_areas=np.array(self._areas), motion_start=start,
                            appearance=self._appearance.features(start), first_mask=self._first_mask,
-                           final_mask=self._final_mask(*self._last))
+                           final_mask=self._final_mask(*self._last),
+                           final_scale=self._last[1].major / self._start_major)
 
     def _start(self) -> None:
         p = self.params

@@ -1,8 +1,8 @@
 """ridge2009 conversion benchmarks, measured side by side in one run and printed as ratios (also
 bench/results/convert.json).
 
-* throughput: trials/s converting the same 64-trial session with 2 workers against 1, the median ratio of
-  back-to-back pairs in alternating order (pairing cancels most of a shared machine's drift; target ≥ 1.7);
+* throughput: trials/s converting the same 160-trial session with 2 workers against 1, run back to back
+  (each run's rate includes starting its workers, so the session must be long; target ≥ 1.7);
 * tracker: frames/s of decoding the front camera's frames and tracking the object in them, against
   decoding the same frames alone (reported; the tracker must stay well above the 15–30 Hz video rate);
 * memory: peak RSS converting a 160-trial session against a 16-trial one (target ≤ 1.2).
@@ -12,8 +12,12 @@ and builds the large sessions by copying its trial files under new names, each c
 events rewritten to a trial index of its own (so every copy is a distinct trial with its own row).
 Each conversion runs in a fresh process, its peak RSS read from ``/proc/self/status``.
 
+The machine's scheduler shares CPU time between login sessions, not processes (autogroups): while others
+keep a shared machine busy, two workers get no more CPU than one, so the throughput ratio only means
+something on an otherwise idle machine; the load average is printed and stored beside it.
+
 Usage: ``python bench/bench_convert.py [--quick] [--session DIR]`` (``--session``: reuse a quick session;
-``--quick``: one pair of 32 trials for the throughput instead of two pairs of 64).
+``--quick``: 80 trials for the throughput pair instead of 160).
 """
 
 from __future__ import annotations
@@ -103,19 +107,6 @@ def convert_in_process(session: Path, out: Path, workers: int) -> dict[str, Any]
     return result
 
 
-def bench_throughput(session: Path, folder: Path, rounds: int) -> dict[str, Any]:
-    """Convert ``session`` with 1 and with 2 workers, ``rounds`` times in alternating order."""
-    one, two = [], []
-    for index in range(rounds):
-        order = (2, 1) if index % 2 == 0 else (1, 2)
-        for workers in order:
-            run = convert_in_process(session, folder / f"throughput-{index}-{workers}.parquet", workers)
-            (two if workers == 2 else one).append(run["trials_per_s"])
-    ratios = sorted(b / a for a, b in zip(one, two, strict=True))
-    return {"trials": run["rows"], "rounds": rounds, "one_worker_trials_per_s": one,
-            "two_workers_trials_per_s": two, "ratio": round(ratios[len(ratios) // 2], 3)}
-
-
 def bench_tracker(quick: Path) -> dict[str, Any]:
     """Per trial of the quick session: decode its front-camera frames, then run the particle filter alone
     and the whole video analysis (tracker, background subtraction, appearance, graph cuts) over them."""
@@ -158,19 +149,25 @@ def bench_tracker(quick: Path) -> dict[str, Any]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="one throughput pair of 32 trials, not two of 64")
+    parser.add_argument("--quick", action="store_true", help="80 trials for the throughput pair instead of 160")
     parser.add_argument("--session", type=Path, help="a recorded quick ridge2009 session to reuse")
     args = parser.parse_args()
-    results: dict[str, Any] = {"quick": args.quick, "load_average_before": round(os.getloadavg()[0], 2)}
+    autogroup = Path("/proc/sys/kernel/sched_autogroup_enabled")
+    results: dict[str, Any] = {"quick": args.quick, "load_average_before": round(os.getloadavg()[0], 2),
+                               "scheduler_autogroups": autogroup.exists() and autogroup.read_text().strip() == "1"}
     with tempfile.TemporaryDirectory(prefix="bench-convert-") as temporary:
         folder = Path(temporary)
         quick = args.session or record_quick_session(folder)
         large = build_session(quick, folder, 160)
-        trials, rounds = (32, 1) if args.quick else (64, 2)
-        results["throughput"] = bench_throughput(first_trials(large, folder, trials), folder, rounds)
         small = first_trials(large, folder, 16)
+        pair = first_trials(large, folder, 80) if args.quick else large
+        two = convert_in_process(pair, folder / "two.parquet", 2)
+        one = convert_in_process(pair, folder / "one.parquet", 1)
+        results["throughput"] = {"trials": one["rows"], "one_worker_trials_per_s": one["trials_per_s"],
+                                 "two_workers_trials_per_s": two["trials_per_s"],
+                                 "ratio": round(two["trials_per_s"] / one["trials_per_s"], 3)}
         small_run = convert_in_process(small, folder / "small.parquet", 1)
-        large_run = convert_in_process(large, folder / "large.parquet", 1)
+        large_run = one if pair is large else convert_in_process(large, folder / "large.parquet", 1)
         results["memory"] = {"small_trials": small_run["rows"], "large_trials": large_run["rows"],
                              "small_peak_rss_mb": round(small_run["peak_rss"] / 1e6, 1),
                              "large_peak_rss_mb": round(large_run["peak_rss"] / 1e6, 1),
@@ -178,8 +175,8 @@ def main() -> int:
         results["tracker"] = bench_tracker(quick)
     results["load_average_after"] = round(os.getloadavg()[0], 2)
     throughput, memory, tracker = results["throughput"], results["memory"], results["tracker"]
-    print(f"throughput  {throughput['trials']} trials: 1 worker {throughput['one_worker_trials_per_s']} trials/s, "
-          f"2 workers {throughput['two_workers_trials_per_s']} trials/s; ratio {throughput['ratio']:.3f}")
+    print(f"throughput  {throughput['trials']} trials: 1 worker {throughput['one_worker_trials_per_s']:.2f} trials/s, "
+          f"2 workers {throughput['two_workers_trials_per_s']:.2f} trials/s; ratio {throughput['ratio']:.3f}")
     print(f"tracker     {tracker['frames']} frames of {tracker['size']}: decoding {tracker['decode_fps']:.0f} "
           f"frames/s, particle filter {tracker['tracker_fps']:.0f} frames/s (ratio {tracker['ratio']:.3f}), "
           f"whole video analysis {tracker['video_analysis_fps']:.0f} frames/s "
@@ -187,7 +184,7 @@ def main() -> int:
     print(f"memory      {memory['large_trials']} trials → {memory['large_peak_rss_mb']} MB peak RSS, "
           f"{memory['small_trials']} → {memory['small_peak_rss_mb']} MB; ratio {memory['ratio']:.3f}")
     print(f"load average {results['load_average_before']} before, {results['load_average_after']} after "
-          f"({os.cpu_count()} CPUs)")
+          f"({os.cpu_count()} CPUs; CPU shared by session: {results['scheduler_autogroups']})")
     results["targets"] = TARGETS
     results["met"] = {"throughput": throughput["ratio"] >= TARGETS["throughput"],
                       "memory": memory["ratio"] <= TARGETS["memory"]}

@@ -191,7 +191,8 @@ def _graph_cut(intensity: np.ndarray, height_image: np.ndarray, valid: np.ndarra
     trimap[closed > 0] = cv2.GC_PR_FGD
     trimap[sure > 0] = cv2.GC_FGD
     top = max(float(np.percentile(height_image[coarse], 95)), 2 * threshold)
-    height_channel = np.clip(height_image / top * 255.0, 0, 255).astype(np.uint8)
+    # The square root lifts the low parts of an object's faces clear of the table in the graph cut's colour model.
+    height_channel = (np.sqrt(np.clip(height_image / top, 0, 1)) * 255.0).astype(np.uint8)
     # Pixels without a range return get the height of their surroundings, not the table's.
     height_channel = cv2.inpaint(height_channel, (~valid).astype(np.uint8), 3, cv2.INPAINT_TELEA)
     grey = np.ascontiguousarray(intensity, dtype=np.uint8)

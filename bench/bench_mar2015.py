@@ -9,7 +9,9 @@
 * categories: seconds for the paper's category discovery (1000 rounds of k-means with 10 replicates
   for each K = 2 … 11, both Davies–Bouldin variants) on 567 affordance vectors (21 tool-poses × 27
   trials, the paper's simulated data size), with 1 and 2 threads; against a round of
-  ``sklearn.cluster.KMeans(K, n_init=10)`` per K, timed for a few rounds and scaled to 1000.
+  ``sklearn.cluster.KMeans(K, n_init=10)`` per K, timed for a few rounds and scaled to 1000. BLAS and
+  OpenMP are held to one thread per worker; wall and CPU seconds are both reported (on a shared machine
+  the CPU time is the steadier measure) with the load average around the measurement.
 
 Times are medians of interleaved repeats (features) or single runs (categories, which take seconds).
 
@@ -30,6 +32,7 @@ import cv2
 import numpy as np
 import sklearn
 from sklearn.cluster import KMeans
+from threadpoolctl import threadpool_limits
 
 from converters.contour_features import contour_features, tool_end_mask, tool_view_features, zhang_suen
 from converters.contour_features.features import interior_image, largest_contour
@@ -110,23 +113,36 @@ def bench_features() -> dict[str, Any]:
     }
 
 
+def _timed(function: Any) -> tuple[dict[str, float], Any]:
+    """Wall and CPU seconds of ``function()``, and its value."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    value = function()
+    return {"wall": time.perf_counter() - wall, "cpu": time.process_time() - cpu}, value
+
+
 def bench_categories(n_rounds: int) -> dict[str, Any]:
     Y = effects()
-    seconds = {}
-    for threads in (1, 2):
-        discovery = CategoryDiscovery(k_range=(2, 11), n_rounds=n_rounds, n_init=10, n_jobs=threads, random_state=0)
-        started = time.perf_counter()
-        discovery.fit(Y)
-        seconds[f"threads_{threads}"] = time.perf_counter() - started
-    started = time.perf_counter()
-    for k in range(2, 12):
-        for r in range(SKLEARN_ROUNDS):
-            KMeans(k, n_init=10, random_state=r).fit(Y)
-    sklearn_scaled = (time.perf_counter() - started) / SKLEARN_ROUNDS * n_rounds
+
+    def ours(threads: int) -> CategoryDiscovery:
+        return CategoryDiscovery(k_range=(2, 11), n_rounds=n_rounds, n_init=10, n_jobs=threads, random_state=0).fit(Y)
+
+    def sklearn_rounds() -> None:
+        for k in range(2, 12):
+            for r in range(SKLEARN_ROUNDS):
+                KMeans(k, n_init=10, random_state=r).fit(Y)
+
+    load_before = os.getloadavg()
+    with threadpool_limits(1):  # one BLAS/OpenMP thread each: the comparison is per core
+        one, discovery = _timed(lambda: ours(1))
+        two, _ = _timed(lambda: ours(2))
+        reference, _ = _timed(sklearn_rounds)
+    scaled = {key: value / SKLEARN_ROUNDS * n_rounds for key, value in reference.items()}
     return {
-        "samples": Y.shape, "k_range": [2, 11], "n_rounds": n_rounds, "n_init": 10, "seconds": seconds,
-        "sklearn_kmeans_seconds_scaled": sklearn_scaled, "sklearn_rounds_timed": SKLEARN_ROUNDS,
-        "speedup_vs_sklearn_1_thread": sklearn_scaled / seconds["threads_1"],
+        "samples": list(Y.shape), "k_range": [2, 11], "n_rounds": n_rounds, "n_init": 10,
+        "seconds": {"threads_1": one, "threads_2": two},
+        "sklearn_kmeans_seconds_scaled": scaled, "sklearn_rounds_timed": SKLEARN_ROUNDS,
+        "speedup_vs_sklearn_cpu": scaled["cpu"] / one["cpu"],
+        "load_average_before_after": [load_before, os.getloadavg()],
         "k_best": discovery.n_clusters_,
         "winner_counts": {v: c.tolist() for v, c in discovery.winner_counts_.items()},
     }
@@ -143,11 +159,12 @@ def main() -> None:
     print(f"contour_features / findContours = {features['ratio_features_to_findContours']:.1f}×, "
           f"whole view / findContours = {features['ratio_pipeline_to_findContours']:.1f}×")
     categories = bench_categories(100 if args.quick else 1000)
-    print(f"category discovery, {categories['n_rounds']} rounds × K 2…11 × 10 replicates on 567 vectors: "
-          + ", ".join(f"{k.replace('_', ' ')} {v:.1f} s" for k, v in categories["seconds"].items())
-          + f"; sklearn KMeans per round, scaled: {categories['sklearn_kmeans_seconds_scaled']:.1f} s "
-          f"({categories['speedup_vs_sklearn_1_thread']:.2f}× slower than ours on 1 thread); "
-          f"K_best = {categories['k_best']}")
+    seconds, scaled = categories["seconds"], categories["sklearn_kmeans_seconds_scaled"]
+    print(f"category discovery, {categories['n_rounds']} rounds × K 2…11 × 10 replicates on 567 vectors "
+          f"(wall / CPU s): 1 thread {seconds['threads_1']['wall']:.1f} / {seconds['threads_1']['cpu']:.1f}, "
+          f"2 threads {seconds['threads_2']['wall']:.1f} / {seconds['threads_2']['cpu']:.1f}; "
+          f"sklearn KMeans(n_init=10) per round, scaled: {scaled['wall']:.1f} / {scaled['cpu']:.1f} "
+          f"({categories['speedup_vs_sklearn_cpu']:.2f}× the CPU time of ours); K_best = {categories['k_best']}")
     results = {
         "machine": {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count(),
                     "load_average": os.getloadavg(), "numpy": np.__version__, "opencv": cv2.__version__,

@@ -4,6 +4,7 @@ and the one-vs-rest SVM scoring against scikit-learn's own cross-validation."""
 from __future__ import annotations
 
 import warnings
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -64,11 +65,11 @@ def test_search_climbs_towards_the_peak_of_a_smooth_surface(surface) -> None:
     log2_c, log2_g = np.log2(search.best_params_["C"]), np.log2(search.best_params_["gamma"])
     assert abs(log2_c - peak[0]) <= steps[-1] and abs(log2_g - peak[1]) <= steps[-1]
     assert search.best_score_ == pytest.approx(max(r["scores"].max() for r in rounds))
-    # Each round is centred on the best point so far.
-    for before, after in zip(rounds, rounds[1:], strict=False):
-        i, j = np.unravel_index(np.argmax(before["scores"]), before["scores"].shape)
+    # With tol = 0 every round but the last improved, so the next is centred on its last best cell.
+    for before, after in pairwise(rounds):
+        i, j = np.argwhere(before["scores"] == before["scores"].max())[-1]
         assert (after["log2_C"][4], after["log2_gamma"][4]) == pytest.approx(
-            (before["log2_C"][i], before["log2_gamma"][j])) or after["scores"].max() <= before["scores"].max()
+            (before["log2_C"][i], before["log2_gamma"][j]))
 
 
 def test_search_picks_the_best_cell_and_stops_on_small_gains(surface) -> None:

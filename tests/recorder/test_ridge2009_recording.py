@@ -99,7 +99,8 @@ def test_mcap_metadata_carries_provenance_and_the_trial(session: Path) -> None:
 def test_phases_come_in_order_with_the_parameters(trials) -> None:
     for index, trial in enumerate(trials):
         events = [m for _, m in trial["/afford/trial"]]
-        assert [e.phase for e in events] == list(messages.TRIAL_PHASES)
+        assert [e.phase for e in events] == [
+            "trial_start", "pre_capture", "action_start", "action_end", "post_capture", "trial_end"]
         assert {e.object_id for e in events} == {("book", "pepsi_can")[index]}
         parameters = json.loads(events[0].parameters_json)
         assert parameters["affordance"] == ("slide", "roll")[index]

@@ -72,16 +72,29 @@ def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path 
     return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed)
 
 
+QUICK_RECORDING: dict[str, dict[str, Any]] = {"mar2015": {"trials_per_pose": 3}}
+"""Protocol options of a ``--quick`` reproduction beyond ``--quick`` itself: mar2015's prediction split
+needs a test trial in every tool-pose (3 trials: 2 train, 1 test)."""
+
+
 def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, workers: int = 1,
               executor: str = "local", address: str | None = None) -> Path:
-    """Record → convert → publish → learn from nothing, under ``out``; returns the report's path."""
+    """Record → convert → publish → learn from nothing, under ``out``; returns the report's path.
+
+    For mar2015 the report ends with the paper's online experiment (``afford_data.closed_loop``), its
+    recordings under ``out/online``.
+    """
+    from afford_data import closed_loop
+
     out = Path(out)
     recorder = registry.module(protocol, "recorder")
     converter = registry.module(protocol, "converters")
     registry.module(protocol, "learners")
-    flags = " --quick" if quick else ""
+    options = QUICK_RECORDING.get(protocol, {}) if quick else {}
+    flags = (" --quick" if quick else "") + "".join(f" --{key.replace('_', '-')} {value}"
+                                                    for key, value in options.items())
     session = recorder.record_session(out / "recordings" / protocol, seed=seed, workers=workers,
-                                      executor=executor, address=address, quick=quick)
+                                      executor=executor, address=address, quick=quick, **options)
     table_path = out / f"{protocol}.parquet"
     converter.convert([session], table_path, workers=workers, executor=executor, address=address)
     commands = [
@@ -92,6 +105,11 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
     dataset = publish(table_path, protocol, "v1", datasets_root=out / "datasets", commands=commands)
     report = out / "report"
     learn(protocol, report, dataset=dataset, quick=quick, seed=seed)
+    if protocol == closed_loop.PROTOCOL:
+        online = closed_loop.run_online_experiment(dataset, out / "online", seed=seed, quick=quick,
+                                                   rig=_read_session(session)["config"], workers=workers,
+                                                   executor=executor, address=address)
+        closed_loop.add_to_report(report, online)
     return report / "results.md"
 
 

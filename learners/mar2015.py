@@ -187,13 +187,11 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     X, Y = feature_table.view("tool"), cap_effects(feature_table.view("effect"))
     groups = feature_table.column(GROUP_COLUMN).astype(str)
     budget = QUICK if quick else FULL
-    k_max = min(max(2, math.ceil(len(set(groups)) / 2)), len(Y) - 1)
     seeds = np.random.SeedSequence(seed).spawn(1 + sum(len(split.folds) for split, _ in splits.values()))
     fold_seeds = iter(int(s.generate_state(1)[0]) for s in seeds[1:])
 
-    discovery = CategoryDiscovery(k_range=(2, k_max), n_rounds=budget["n_rounds"], n_init=budget["n_init"],
-                                  random_state=int(seeds[0].generate_state(1)[0])).fit(Y)
-    k_best = discovery.n_clusters_
+    discovery = _discover(Y, groups, budget, int(seeds[0].generate_state(1)[0]))
+    k_best, k_max = discovery.n_clusters_, discovery.k_range[1]
 
     def model(seed_: int, prototypes: np.ndarray | None = None) -> ToolAffordanceModel:
         classifier = RecursiveGridSearchSVC(max_rounds=budget["max_rounds"], n_points=budget["n_points"])
@@ -256,6 +254,35 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     figures = mar2015_report.figures(out / "figures", discovery, results)
     write_atomic(out / "results.md", mar2015_report.report(results, figures, METRIC_TITLES).encode())
     return results
+
+
+def fit_final_model(*, dataset: Path | None = None, table: Path | None = None, quick: bool = False,
+                    seed: int = 0) -> ToolAffordanceModel:
+    """The model the robot acts with online (paper §III-C), fitted on every trial of a mar2015 table.
+
+    The table is loaded and checked as by :func:`learn`; the categories are those :func:`learn` discovers
+    with the same ``quick`` and ``seed`` (its ``results.json`` → ``categories``), and the SVMs, with
+    :func:`learn`'s grid search, are trained on all the trials, seeded from a stream no fold of :func:`learn`
+    uses.
+    """
+    feature_table, _ = _load(dataset, table)
+    X, Y = feature_table.view("tool"), cap_effects(feature_table.view("effect"))
+    budget = QUICK if quick else FULL
+    stream = np.random.SeedSequence(seed).spawn(1)[0]  # learn's discovery seed
+    discovery = _discover(Y, feature_table.column(GROUP_COLUMN).astype(str), budget,
+                          int(stream.generate_state(1)[0]))
+    classifier = RecursiveGridSearchSVC(max_rounds=budget["max_rounds"], n_points=budget["n_points"])
+    model = ToolAffordanceModel(n_categories=discovery.n_clusters_, prototypes=discovery.cluster_centers_,
+                                n_init=budget["n_init"], classifier=classifier,
+                                random_state=int(stream.spawn(1)[0].generate_state(1)[0]))
+    return model.fit(X, Y)
+
+
+def _discover(Y: np.ndarray, groups: np.ndarray, budget: dict[str, int], random_state: int) -> CategoryDiscovery:
+    """Category discovery on all affordance vectors, K = 2 … ⌈tool-poses / 2⌉ (at most n − 1)."""
+    k_max = min(max(2, math.ceil(len(set(groups)) / 2)), len(Y) - 1)
+    return CategoryDiscovery(k_range=(2, k_max), n_rounds=budget["n_rounds"], n_init=budget["n_init"],
+                             random_state=random_state).fit(Y)
 
 
 def _score_fold(model: ToolAffordanceModel, X: np.ndarray, Y: np.ndarray, *, with_actions: bool

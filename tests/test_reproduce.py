@@ -1,0 +1,71 @@
+"""`afford reproduce` end to end through the command line: record, convert, publish and learn from nothing.
+
+One quick ridge2009 run (8 trials); the quick mar2015 run with its online experiment is marked slow.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from afford_data import closed_loop
+
+METRIC_KEYS = {"mean", "std", "paper", "folds"}
+
+
+def reproduce(protocol: str, out: Path) -> dict[str, Any]:
+    """Run ``afford reproduce PROTOCOL --quick --out OUT``; the results it wrote."""
+    result = subprocess.run([sys.executable, "-m", "afford_data.cli", "reproduce", protocol, "--quick", "--out",
+                             str(out)], capture_output=True, text=True, timeout=1200, check=False)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip() == f"report: {out / 'report' / 'results.md'}"
+    return json.loads((out / "report" / "results.json").read_text())
+
+
+def assert_metrics(results: dict[str, Any], names: set[str]) -> None:
+    assert names <= set(results["metrics"])
+    for name in names:
+        metric = results["metrics"][name]
+        assert set(metric) == METRIC_KEYS, name
+        assert isinstance(metric["folds"], list) and metric["folds"], name
+
+
+def assert_published(dataset: Path, split: str) -> None:
+    assert (dataset / "features.parquet").is_file()
+    assert (dataset / "splits" / f"{split}.json").is_file()
+    assert (dataset / "DATACARD.md").is_file()
+
+
+def test_reproduce_ridge2009_quick_from_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "ridge2009"
+    results = reproduce("ridge2009", out)
+    assert results["protocol"] == "ridge2009"
+    assert_metrics(results, {"recognition", "prediction_clusters", "prediction_ground_truth"})
+    for metric in results["metrics"].values():
+        assert 0.0 <= metric["mean"] <= 1.0
+    assert (out / "report" / "results.md").read_text().strip()
+    assert list((out / "report" / "figures").glob("*.png"))
+    assert_published(out / "datasets" / "ridge2009" / "v1", "leave-one-object-out")
+
+
+@pytest.mark.slow
+def test_reproduce_mar2015_quick_ends_with_the_online_experiment(tmp_path: Path) -> None:
+    out = tmp_path / "mar2015"
+    results = reproduce("mar2015", out)
+    assert results["protocol"] == "mar2015"
+    assert_metrics(results, {"prediction_accuracy", "loo_accuracy", "goal_accuracy", "mean_abs_error"})
+    assert 0.0 <= results["metrics"]["goal_accuracy"]["mean"] <= 1.0
+    assert len(results["metrics"]["goal_accuracy"]["folds"]) == 9
+    trials = results["online"]["trials"]
+    assert len(trials) == 9 * closed_loop.QUICK_TRIALS_PER_POSE
+    assert results["online"]["rig"]["resolution"] == [320, 240]
+    assert closed_loop.SECTION in (out / "report" / "results.md").read_text()
+    assert (out / "report" / closed_loop.FIGURE).is_file()
+    dataset = out / "datasets" / "mar2015" / "v1"
+    assert_published(dataset, "prediction")
+    assert "--quick --trials-per-pose 3" in (dataset / "DATACARD.md").read_text()

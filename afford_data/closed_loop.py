@@ -109,7 +109,8 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
             "failures": [{"source": f.source, "reason": f.reason} for f in summary.failures],
             "per_tool_pose": per_pose, "trials": trials,
             "std": "population (ddof=0) over tool-poses; mean pooled over all pulls",
-            "seeds": "session seed per tool-pose SeedSequence([seed, 1, crc32(tool_pose)]), trial seeds as recorded",
+            "seeds": f"session seed per tool-pose SeedSequence([seed, {ONLINE_STREAM}, crc32(tool_pose)]), "
+                     "trial seeds as recorded",
         },
     }
 

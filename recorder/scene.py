@@ -68,8 +68,8 @@ def wood_texture(width: int = 1400, height: int = 1000) -> np.ndarray:
     phase = rng.uniform(0, 2 * np.pi, planks)[plank]
     tint = rng.uniform(-0.05, 0.05, planks)[plank]
     wave = 6.0 * np.sin(u / width * 2 * np.pi * 2.0 + phase) + 2.0 * np.sin(u / 90.0 + 2 * phase)
-    grain = np.sin((v + wave) * 2 * np.pi / 9.0 + phase) + 0.5 * np.sin((v + 0.7 * wave) * 2 * np.pi / 3.3)
-    streaks = rng.normal(0.0, 1.0, (height, 1)) * 0.04 + rng.normal(0.0, 0.025, (height, width))
+    grain = np.sin((v + wave) * 2 * np.pi / 11.0 + phase) + 0.4 * np.sin((v + 0.7 * wave) * 2 * np.pi / 29.0)
+    streaks = rng.normal(0.0, 0.04, (height, 1))  # fine lines along the grain
     light, dark = np.array([0.72, 0.54, 0.35]), np.array([0.55, 0.39, 0.23])
     mix = np.clip(0.5 + 0.22 * grain + streaks, 0, 1)[..., None]
     rgb = light + (dark - light) * mix + tint[..., None]
@@ -161,7 +161,8 @@ class Stage:
         builder.add_box_collision(centre, half_size=half, material=material)
         if self.render:
             look = sapien.render.RenderMaterial(base_color=[1.0, 1.0, 1.0, 1.0], roughness=0.5, specular=0.3)
-            look.base_color_texture = sapien.render.RenderTexture2D(wood_texture(), "R8G8B8A8Unorm", srgb=True)
+            look.base_color_texture = sapien.render.RenderTexture2D(wood_texture(), "R8G8B8A8Unorm", mipmap_levels=8,
+                                                                    srgb=True)
             builder.add_box_visual(centre, half_size=half, material=look)
             for x in (-1, 1):
                 for y in (-1, 1):

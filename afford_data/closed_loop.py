@@ -84,18 +84,7 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
     summary = converter.convert(sessions, out / TABLE_FILE, workers=workers, executor=executor, address=address,
                                 allow_failures=True)
     table = read_table(out / TABLE_FILE)
-    X = table.view("tool")
-    categories, actions = model.predict_category(X), model.select_action(X)
-    recorded = model.category_of_effect(learner.cap_effects(table.view("effect")))
-    trials = []
-    for i, (sample_id, tool, pose, trial_seed) in enumerate(zip(
-            *(table.column(name).tolist() for name in ("sample_id", "tool", "pose", "seed")), strict=True)):
-        offset = recorder.OFFSETS_M[actions[i]]
-        measured = recorder.perform_pull(tool, pose, offset, int(trial_seed), pull_speed=config.pull_speed)
-        trials.append({"sample_id": sample_id, "tool_pose": f"{tool}/{pose}", "seed": int(trial_seed),
-                       "category": int(categories[i]), "recorded_category": int(recorded[i]), "offset_m": offset,
-                       "predicted_m": float(model.prototypes_[categories[i], actions[i]]),
-                       "measured_m": measured, "goal": measured > GOAL_DISPLACEMENT_M})
+    trials = _act(model, table, recorder, learner, config.pull_speed)
     per_pose = _per_tool_pose(trials, list(seeds))
     return {
         "metrics": _metrics(trials, per_pose),
@@ -133,6 +122,25 @@ def add_to_report(report: Path, online: Mapping[str, Any]) -> None:
     write_atomic(report / "results.json", (json.dumps(results, indent=2, allow_nan=False) + "\n").encode())
     kept = re.split(f"^{re.escape(SECTION)}$", markdown, maxsplit=1, flags=re.MULTILINE)[0].rstrip("\n")
     write_atomic(report / "results.md", (kept + "\n\n" + _section(online) + "\n").encode())
+
+
+def _act(model: Any, table: Any, recorder: Any, learner: Any, pull_speed: float) -> list[dict[str, Any]]:
+    """Per row of the online ``table``: predict the category, pull from the offset of the largest prototype
+    effect in the simulator (with the trial's seed), and what happened."""
+    X = table.view("tool")
+    categories, actions = model.predict_category(X), model.select_action(X)
+    recorded = model.category_of_effect(learner.cap_effects(table.view("effect")))
+    columns = {name: table.column(name).tolist() for name in ("sample_id", "tool", "pose", "seed")}
+    trials = []
+    for i, sample_id in enumerate(columns["sample_id"]):
+        tool, pose, seed = columns["tool"][i], columns["pose"][i], int(columns["seed"][i])
+        offset = recorder.OFFSETS_M[actions[i]]
+        measured = recorder.perform_pull(tool, pose, offset, seed, pull_speed=pull_speed)
+        trials.append({"sample_id": sample_id, "tool_pose": f"{tool}/{pose}", "seed": seed,
+                       "category": int(categories[i]), "recorded_category": int(recorded[i]), "offset_m": offset,
+                       "predicted_m": float(model.prototypes_[categories[i], actions[i]]),
+                       "measured_m": measured, "goal": measured > GOAL_DISPLACEMENT_M})
+    return trials
 
 
 def _tool_poses(table: Any) -> list[tuple[str, str]]:

@@ -224,7 +224,7 @@ def _figure(path: Path, trials: list[dict[str, Any]]) -> None:
         mine = [t for t in trials if t["tool_pose"] == tool_pose]
         ax.scatter([t["predicted_m"] for t in mine], [t["measured_m"] for t in mine], s=22, label=tool_pose,
                    color=f"C{i % 10}", marker="os^Dv<>ph*"[i // 10 % 10])
-    ax.set(xlim=(0, top), ylim=(0, top), xlabel="predicted displacement (prototype) [m]",
+    ax.set(xlim=(-0.005, top), ylim=(-0.005, top), xlabel="predicted displacement (prototype) [m]",
            ylabel="measured displacement [m]", title="Online pulls (paper Table II)")
     ax.legend(frameon=False, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     fig.savefig(path, dpi=120, bbox_inches="tight")

@@ -1,20 +1,28 @@
 #!/usr/bin/env bash
-# Installs the Vulkan loader and Mesa's lavapipe (>= 24.3) so SAPIEN can render without a GPU.
-# Idempotent: does nothing when a recent enough lavapipe is already installed.
+# System packages afford-data needs: the Vulkan loader and Mesa's lavapipe (>= 24.3) so SAPIEN can render
+# without a GPU, the GL/EGL libraries SAPIEN links, and libusb (open3d's wheel links it).
+# Idempotent: does nothing when everything is installed at a recent enough version.
 set -euo pipefail
 
-required="24.3"
-installed=$(dpkg-query -W -f='${Version}' mesa-vulkan-drivers 2>/dev/null || true)
-if [ -n "$installed" ] && dpkg --compare-versions "$installed" ge "$required" \
-   && dpkg-query -W libvulkan1 >/dev/null 2>&1; then
+required_mesa="24.3"
+packages=(mesa-vulkan-drivers libvulkan1 libegl1 libgl1 libusb-1.0-0)
+
+mesa_ok() {
+  local version
+  version=$(dpkg-query -W -f='${Version}' mesa-vulkan-drivers 2>/dev/null || true)
+  [ -n "$version" ] && dpkg --compare-versions "$version" ge "$required_mesa"
+}
+
+missing=()
+for package in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" || missing+=("$package")
+done
+if [ ${#missing[@]} -eq 0 ] && mesa_ok; then
   exit 0
 fi
 
-if [ "$(id -u)" -ne 0 ]; then
-  SUDO=sudo
-else
-  SUDO=
-fi
+SUDO=
+[ "$(id -u)" -eq 0 ] || SUDO=sudo
 
 . /etc/os-release
 suite_args=()
@@ -26,11 +34,12 @@ if [ "${VERSION_CODENAME:-}" = "bookworm" ]; then
   fi
   suite_args=(-t bookworm-backports)
 fi
+echo "installing system packages: ${packages[*]}"
 $SUDO apt-get update -qq
 DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends \
-  "${suite_args[@]}" mesa-vulkan-drivers libvulkan1 libegl1 libgl1 >/dev/null
-installed=$(dpkg-query -W -f='${Version}' mesa-vulkan-drivers)
-if ! dpkg --compare-versions "$installed" ge "$required"; then
-  echo "error: mesa-vulkan-drivers $installed installed, SAPIEN needs lavapipe >= $required" >&2
+  "${suite_args[@]}" "${packages[@]}" >/dev/null
+if ! mesa_ok; then
+  echo "error: mesa-vulkan-drivers $(dpkg-query -W -f='${Version}' mesa-vulkan-drivers) installed;" \
+       "SAPIEN needs lavapipe >= $required_mesa" >&2
   exit 1
 fi

@@ -13,7 +13,7 @@ from typing import Any
 
 from afford_data import registry
 from afford_data.checks import Check
-from afford_data.errors import InputError
+from afford_data.errors import AffordError, InputError
 
 SESSION_FILE = "session.json"
 DATASET_TABLE = "features.parquet"
@@ -218,6 +218,17 @@ def _check_session(path: Path) -> list[Check]:
     checks.append(Check("no unfinished trials", not partial,
                         "none" if not partial else f"{len(partial)} unfinished: {', '.join(p.name for p in partial)}"
                         " (rerun `afford record` to finish them, or `afford recover` to salvage)"))
+    rates = _nominal_rates(session)
     for trial in sorted(path.glob("trial-*.mcap")):
-        checks += [Check(f"{trial.name}: {c.name}", c.ok, c.detail) for c in inspect.check_recording(trial)]
+        checks += [Check(f"{trial.name}: {c.name}", c.ok, c.detail) for c in inspect.check_recording(trial, rates)]
     return checks
+
+
+def _nominal_rates(session: dict[str, Any]) -> dict[str, float] | None:
+    """The session's topic rates from its recorder module, when the module declares them."""
+    try:
+        module = registry.module(str(session.get("protocol")), "recorder")
+    except AffordError:
+        return None
+    rates = getattr(module, "nominal_rates", None)
+    return rates(session.get("config") or {}) if rates else None

@@ -206,6 +206,13 @@ def record_session(out: Path, *, seed: int = 0, workers: int = 1, executor: str 
                        executor=executor, address=address)
 
 
+def nominal_rates(config: dict[str, Any]) -> dict[str, float]:
+    """The rate (Hz) of each periodic topic of a session with ``config``, for ``afford doctor``'s gap check."""
+    fps = float(config.get("fps", DEFAULT.fps))
+    return {"/camera/color/image_raw": fps, "/camera/color/camera_info": fps, "/groundtruth/objects": fps,
+            "/joint_states": float(STATE_RATE), "/arm/ee_pose": float(STATE_RATE)}
+
+
 def _parse_resolution(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))

@@ -100,6 +100,8 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     publish.add_argument("--protocol", required=True)
     publish.add_argument("--version", required=True, dest="dataset_version", metavar="V")
     publish.add_argument("--datasets", type=Path, help="datasets root (default: the repository's datasets/)")
+    publish.add_argument("--command", action="append", dest="commands", metavar="CMD",
+                         help="a command that produced the table, for the data card (repeatable, in order)")
     publish.set_defaults(handler=_publish)
 
     learn = verbs.add_parser("learn", help="run a protocol's experiment on a published split",
@@ -188,7 +190,8 @@ def _convert(args: argparse.Namespace) -> int:
 def _publish(args: argparse.Namespace) -> int:
     from afford_data import pipeline
 
-    directory = pipeline.publish(args.table, args.protocol, args.dataset_version, datasets_root=args.datasets)
+    directory = pipeline.publish(args.table, args.protocol, args.dataset_version, datasets_root=args.datasets,
+                                 commands=args.commands)
     print(f"published {directory}")
     return 0
 

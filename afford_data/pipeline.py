@@ -54,7 +54,10 @@ def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Pat
                          f"protocols with splits: {', '.join(PUBLISHED_SPLITS)}")
     table = tables.read_table(table_path)
     splits = PUBLISHED_SPLITS[protocol](table)
-    card = {"commands": commands or [f"afford publish {table_path} --protocol {protocol} --version {version}"]}
+    commands = list(commands or [])
+    if not commands or not commands[-1].startswith("afford publish"):
+        commands.append(f"afford publish {table_path} --protocol {protocol} --version {version}")
+    card = {"commands": commands}
     return datasets.publish(table_path, protocol, version, datasets_root or datasets.default_root(), splits, card)
 
 

@@ -1,0 +1,53 @@
+"""The published datasets: sound, loadable without project code, and reaching the issue's figures."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+import pytest
+
+from afford_data import datasets, pipeline
+from afford_data.errors import ValidationFailed
+from afford_data.splits import load_split
+
+ROOT = Path(__file__).resolve().parent.parent / "datasets"
+RIDGE2009 = ROOT / "ridge2009" / "v1"
+
+
+def test_ridge2009_v1_passes_doctor() -> None:
+    checks = pipeline.doctor(RIDGE2009)
+    assert checks and all(check.ok for check in checks), [c for c in checks if not c.ok]
+
+
+def test_ridge2009_v1_is_a_full_default_session() -> None:
+    table, split = datasets.load("ridge2009", "leave-one-object-out", root=ROOT)
+    frame = pd.read_parquet(RIDGE2009 / "features.parquet")
+    assert len(frame) == 160
+    assert frame.groupby("object").size().to_dict() == {name: 20 for name in frame["object"].unique()}
+    assert frame["object"].nunique() == 8
+    assert frame["affordance"].value_counts().to_dict() == {"roll": 80, "slide": 80}
+    assert len(split.folds) == 8
+    assert table.view("object").shape == (160, 12) and table.view("effect").shape == (160, 12)
+
+
+def test_ridge2009_v1_split_refuses_a_changed_table(tmp_path: Path) -> None:
+    copy = tmp_path / "features.parquet"
+    original = pq.read_table(RIDGE2009 / "features.parquet")
+    column = original.schema.get_field_index("effect_distance")
+    nudged = pc.add(original.column(column), 1e-9)
+    pq.write_table(original.set_column(column, original.schema.field(column), nudged), copy)
+    with pytest.raises(ValidationFailed, match="sha256"):
+        load_split(RIDGE2009 / "splits" / "leave-one-object-out.json", copy)
+
+
+def test_ridge2009_v1_reaches_the_issue_figures(tmp_path: Path) -> None:
+    results = pipeline.learn("ridge2009", tmp_path, dataset=RIDGE2009, seed=0)
+    metrics = results["metrics"]
+    assert metrics["recognition"]["mean"] >= 0.98
+    assert metrics["prediction_ground_truth"]["mean"] >= 0.85
+    assert metrics["prediction_clusters"]["paper"] == pytest.approx(0.9156)
+    assert json.loads((tmp_path / "results.json").read_text())["protocol"] == "ridge2009"

@@ -51,3 +51,18 @@ def test_ridge2009_v1_reaches_the_issue_figures(tmp_path: Path) -> None:
     assert metrics["prediction_ground_truth"]["mean"] >= 0.85
     assert metrics["prediction_clusters"]["paper"] == pytest.approx(0.9156)
     assert json.loads((tmp_path / "results.json").read_text())["protocol"] == "ridge2009"
+
+
+MAR2015 = ROOT / "mar2015" / "v1"
+
+
+def test_mar2015_v1_passes_doctor_and_holds_every_tool_pose() -> None:
+    checks = pipeline.doctor(MAR2015)
+    assert checks and all(check.ok for check in checks), [c for c in checks if not c.ok]
+    frame = pd.read_parquet(MAR2015 / "features.parquet")
+    assert frame.groupby("tool_pose").size().to_dict() == {name: 20 for name in frame["tool_pose"].unique()}
+    assert frame["tool_pose"].nunique() == 21
+    _, prediction = datasets.load("mar2015", "prediction", root=ROOT)
+    assert [(len(f.train), len(f.test)) for f in prediction.folds] == [(315, 105)]
+    _, loo = datasets.load("mar2015", "leave-one-tool-pose-out", root=ROOT)
+    assert len(loo.folds) == 21

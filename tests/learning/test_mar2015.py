@@ -65,7 +65,7 @@ def small_budget(monkeypatch: pytest.MonkeyPatch) -> None:
 @pytest.fixture
 def table(tmp_path: Path) -> Path:
     path = tmp_path / "mar2015.parquet"
-    write_table(synthetic_rows(), path, MAR2015, provenance={"generator": "tests/learners/test_mar2015.py"})
+    write_table(synthetic_rows(), path, MAR2015, provenance={"generator": "tests/learning/test_mar2015.py"})
     return path
 
 

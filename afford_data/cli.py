@@ -211,6 +211,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     report = pipeline.reproduce(args.protocol, args.out, quick=args.quick, seed=args.seed,
                                 workers=args.workers, executor=args.executor, address=args.address)
+    print(pipeline.format_metrics(json.loads((report.parent / "results.json").read_text())))
     print(f"report: {report}")
     return 0
 

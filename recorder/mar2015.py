@@ -70,7 +70,7 @@ from recorder import objects, tools
 from recorder.hand import Hand
 from recorder.scene import Stage, StageSpec
 from recorder.sensors import Camera, CameraSpec
-from recorder.session import TrialTask, run_session
+from recorder.session import TrialTask, parse_resolution, record_protocol_session
 
 PROTOCOL = "mar2015"
 OFFSETS_M: tuple[float, ...] = tuple(round(cm / 100.0, 2) for cm in range(-5, 6))
@@ -197,7 +197,7 @@ def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None
     if trials_per_pose is not None:
         changes["trials_per_pose"] = int(trials_per_pose)
     if resolution is not None:
-        changes["resolution"] = _parse_resolution(resolution) if isinstance(resolution, str) else tuple(resolution)
+        changes["resolution"] = parse_resolution(resolution) if isinstance(resolution, str) else tuple(resolution)
     if pull_speed is not None:
         changes["pull_speed"] = float(pull_speed)
     return replace(config, **changes).validate()
@@ -206,27 +206,14 @@ def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None
 def record_session(out: Path, *, seed: int = 0, workers: int = 1, executor: str = "local",
                    address: str | None = None, quick: bool = False, **options: Any) -> Path:
     """Record (or resume) a mar2015 session into ``out``; returns the session directory."""
-    if executor not in ("local", "ray"):
-        raise InputError(f"--executor must be 'local' or 'ray', got {executor!r}")
-    try:
-        config = make_config(quick=quick, **options)
-    except TypeError as error:
-        raise InputError(f"mar2015: {error}") from None
-    return run_session(Path(out), PROTOCOL, config.to_json(), config.trials, seed=seed, workers=workers,
-                       executor=executor, address=address)
+    return record_protocol_session(out, PROTOCOL, make_config, seed=seed, workers=workers, executor=executor,
+                                   address=address, quick=quick, options=options)
 
 
 def _names(value: str | Sequence[str]) -> tuple[str, ...]:
     names = value.split(",") if isinstance(value, str) else list(value)
     return tuple(name.strip() for name in names if name.strip())
 
-
-def _parse_resolution(text: str) -> tuple[int, int]:
-    try:
-        width, height = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise InputError(f"--resolution must look like 640x480, got {text!r}") from None
-    return width, height
 
 
 # --- the experiment ----------------------------------------------------------------------------------

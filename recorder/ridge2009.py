@@ -62,7 +62,7 @@ from recorder import objects
 from recorder.arm import Arm
 from recorder.scene import Stage, StageSpec, placement
 from recorder.sensors import Camera, CameraSpec, DepthNoise
-from recorder.session import TrialTask, run_session
+from recorder.session import TrialTask, parse_resolution, record_protocol_session
 
 PROTOCOL = "ridge2009"
 AFFORDANCES: dict[str, str] = {
@@ -182,7 +182,7 @@ def make_config(*, quick: bool = False, objects: str | Sequence[str] | None = No
     if fps is not None:
         changes["fps"] = int(fps)
     if resolution is not None:
-        size = _parse_resolution(resolution) if isinstance(resolution, str) else tuple(resolution)
+        size = parse_resolution(resolution) if isinstance(resolution, str) else tuple(resolution)
         changes["resolution"] = changes["stereo_resolution"] = size
     if depth_noise is not None:
         changes["depth_noise"] = depth_noise if isinstance(depth_noise, bool) else depth_noise == "on"
@@ -196,14 +196,8 @@ def make_config(*, quick: bool = False, objects: str | Sequence[str] | None = No
 def record_session(out: Path, *, seed: int = 0, workers: int = 1, executor: str = "local",
                    address: str | None = None, quick: bool = False, **options: Any) -> Path:
     """Record (or resume) a ridge2009 session into ``out``; returns the session directory."""
-    if executor not in ("local", "ray"):
-        raise InputError(f"--executor must be 'local' or 'ray', got {executor!r}")
-    try:
-        config = make_config(quick=quick, **options)
-    except TypeError as error:
-        raise InputError(f"ridge2009: {error}") from None
-    return run_session(Path(out), PROTOCOL, config.to_json(), config.trials, seed=seed, workers=workers,
-                       executor=executor, address=address)
+    return record_protocol_session(out, PROTOCOL, make_config, seed=seed, workers=workers, executor=executor,
+                                   address=address, quick=quick, options=options)
 
 
 def nominal_rates(config: dict[str, Any]) -> dict[str, float]:
@@ -212,13 +206,6 @@ def nominal_rates(config: dict[str, Any]) -> dict[str, float]:
     return {"/camera/color/image_raw": fps, "/camera/color/camera_info": fps, "/groundtruth/objects": fps,
             "/joint_states": float(STATE_RATE), "/arm/ee_pose": float(STATE_RATE)}
 
-
-def _parse_resolution(text: str) -> tuple[int, int]:
-    try:
-        width, height = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise InputError(f"--resolution must look like 640x480, got {text!r}") from None
-    return width, height
 
 
 # --- the push ----------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 import json
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -144,3 +144,24 @@ def _save(out: Path, state: dict[str, Any]) -> None:
 def _text(value: Any) -> str:
     return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
 
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    """``"640x480"`` as (width, height), or one clear error."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--resolution must look like 640x480, got {text!r}") from None
+    return width, height
+
+
+def record_protocol_session(out: Path, protocol: str, make_config: Callable[..., Any], *, seed: int, workers: int,
+                            executor: str, address: str | None, quick: bool, options: Mapping[str, Any]) -> Path:
+    """Build a protocol's config from its CLI options and record (or resume) its session into ``out``."""
+    if executor not in ("local", "ray"):
+        raise InputError(f"--executor must be 'local' or 'ray', got {executor!r}")
+    try:
+        config = make_config(quick=quick, **options)
+    except TypeError as error:
+        raise InputError(f"{protocol}: {error}") from None
+    return run_session(Path(out), protocol, config.to_json(), config.trials, seed=seed, workers=workers,
+                       executor=executor, address=address)

@@ -184,7 +184,7 @@ def _convert(args: argparse.Namespace) -> int:
     summary = module.convert(args.inputs, args.out, topic_map=args.topic_map, workers=args.workers,
                              executor=args.executor, address=args.address, allow_failures=args.allow_failures)
     print(summary)
-    return 0 if getattr(summary, "ok", True) or args.allow_failures else 1
+    return summary.exit_code
 
 
 def _publish(args: argparse.Namespace) -> int:

@@ -23,8 +23,11 @@ def reproduce(protocol: str, out: Path) -> dict[str, Any]:
     result = subprocess.run([sys.executable, "-m", "afford_data.cli", "reproduce", protocol, "--quick", "--out",
                              str(out)], capture_output=True, text=True, timeout=1200, check=False)
     assert result.returncode == 0, result.stderr[-2000:]
-    assert result.stdout.strip() == f"report: {out / 'report' / 'results.md'}"
-    return json.loads((out / "report" / "results.json").read_text())
+    *metric_lines, last = result.stdout.strip().splitlines()
+    assert last == f"report: {out / 'report' / 'results.md'}"
+    results = json.loads((out / "report" / "results.json").read_text())
+    assert [line.split()[0] for line in metric_lines] == list(results["metrics"])
+    return results
 
 
 def assert_metrics(results: dict[str, Any], names: set[str]) -> None:

@@ -55,10 +55,10 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import sapien
@@ -67,6 +67,7 @@ from afford_data import messages
 from afford_data.errors import InputError
 from afford_data.writer import RecordingWriter
 from recorder import objects, tools
+from recorder.episode import Episode, Observer
 from recorder.hand import Hand
 from recorder.scene import Stage, StageSpec
 from recorder.sensors import Camera, CameraSpec
@@ -219,14 +220,6 @@ def _names(value: str | Sequence[str]) -> tuple[str, ...]:
 # --- the experiment ----------------------------------------------------------------------------------
 
 
-class Observer(Protocol):
-    """What watches a trial: told of every phase and called after every physics step."""
-
-    def event(self, trial: Trial, phase: str) -> None: ...
-
-    def stepped(self, trial: Trial) -> None: ...
-
-
 class Unobserved:
     """An observer that watches nothing (the closed loop's pulls)."""
 
@@ -243,7 +236,7 @@ def eye_camera(config: Config) -> CameraSpec:
     return CameraSpec("eye", FRAMES["eye"], width, height, fovx_deg=FOVX_DEG, eye=EYE, target=TABLE_GAZE)
 
 
-class Trial:
+class Trial(Episode):
     """One tool-pose on a fresh stage: a tool view and pulls; ``render=False`` runs the physics alone."""
 
     def __init__(self, config: Config, tool: str, pose: str, seed: int, *, render: bool = True) -> None:
@@ -382,19 +375,6 @@ class Trial:
         while self.stage.steps < limit and still < needed:
             self._steps(1, observer)
             still = still + 1 if self._cube_at_rest() else 0
-
-    def _enter(self, phase: str, observer: Observer) -> None:
-        self.phase = phase
-        observer.event(self, phase)
-
-    def _steps(self, count: int, observer: Observer) -> None:
-        for _ in range(count):
-            self.stage.step()
-            observer.stepped(self)
-
-    def _until(self, done: Callable[[], bool], observer: Observer) -> None:
-        while not done():
-            self._steps(1, observer)
 
 
 def cube_spec() -> objects.ObjectSpec:

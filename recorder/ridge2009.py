@@ -48,10 +48,10 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -60,6 +60,7 @@ from afford_data.errors import InputError
 from afford_data.writer import RecordingWriter
 from recorder import objects
 from recorder.arm import Arm
+from recorder.episode import Episode, Observer
 from recorder.scene import Stage, StageSpec, placement
 from recorder.sensors import Camera, CameraSpec, DepthNoise
 from recorder.session import TrialTask, parse_resolution, record_protocol_session
@@ -225,15 +226,7 @@ def front_camera(config: Config) -> CameraSpec:
                       target=(0.15, 0.0, 0.0), mode="rgb8")
 
 
-class Observer(Protocol):
-    """What watches a push: told of every phase and called after every physics step."""
-
-    def event(self, push: Push, phase: str) -> None: ...
-
-    def stepped(self, push: Push) -> None: ...
-
-
-class Push:
+class Push(Episode):
     """One push of one object on a fresh stage; ``render=False`` runs the physics alone (no cameras)."""
 
     def __init__(self, config: Config, object_id: str, seed: int, *, render: bool = True) -> None:
@@ -294,19 +287,6 @@ class Push:
         speed = float(np.linalg.norm(self.body.linear_velocity))
         spin = float(np.linalg.norm(self.body.angular_velocity))
         return speed < REST_SPEED and spin < REST_SPIN
-
-    def _enter(self, phase: str, observer: Observer) -> None:
-        self.phase = phase
-        observer.event(self, phase)
-
-    def _steps(self, count: int, observer: Observer) -> None:
-        for _ in range(count):
-            self.stage.step()
-            observer.stepped(self)
-
-    def _until(self, done: Callable[[], bool], observer: Observer) -> None:
-        while not done():
-            self._steps(1, observer)
 
 
 # --- recording ---------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from afford_data import registry
+from afford_data import closed_loop, datasets, inspect, registry, splits, table_checks, tables
 from afford_data.checks import Check
 from afford_data.errors import AffordError, InputError
 
@@ -23,14 +23,10 @@ DATASET_TABLE = "features.parquet"
 
 
 def _ridge2009_splits(table: Any) -> list[Any]:
-    from afford_data import splits
-
     return [splits.leave_one_group_out(table, "object", name="leave-one-object-out")]
 
 
 def _mar2015_splits(table: Any) -> list[Any]:
-    from afford_data import splits
-
     return [
         splits.per_group_fraction(table, "tool_pose", 0.75, seed=0, name="prediction"),
         splits.leave_one_group_out(table, "tool_pose", name="leave-one-tool-pose-out"),
@@ -46,8 +42,6 @@ PUBLISHED_SPLITS: dict[str, Callable[[Any], list[Any]]] = {
 def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Path | None = None,
             commands: list[str] | None = None) -> Path:
     """Publish ``table_path`` as ``<datasets_root>/<protocol>/<version>`` with the protocol's splits."""
-    from afford_data import datasets, tables
-
     registry.get(protocol)
     if protocol not in PUBLISHED_SPLITS:
         raise InputError(f"protocol {protocol!r} has no published splits defined; "
@@ -65,8 +59,6 @@ def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path 
           quick: bool = False, seed: int = 0) -> dict[str, Any]:
     """Run ``protocol``'s experiment; by default on its published v1 dataset."""
     module = registry.module(protocol, "learners")
-    from afford_data import datasets
-
     if dataset is None and table is None:
         dataset = datasets.default_root() / protocol / "v1"
         if not dataset.is_dir():
@@ -87,8 +79,6 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
     For mar2015 the report ends with the paper's online experiment (``afford_data.closed_loop``), its
     recordings under ``out/online``.
     """
-    from afford_data import closed_loop
-
     out = Path(out)
     recorder = registry.module(protocol, "recorder")
     converter = registry.module(protocol, "converters")
@@ -153,22 +143,14 @@ def describe(path: Path) -> dict[str, Any]:
     if kind == "session":
         return _describe_session(Path(path))
     if kind == "dataset":
-        from afford_data import table_checks
-
         description = {"kind": "dataset", "path": str(path),
                        "table": table_checks.describe_table(Path(path) / DATASET_TABLE)}
         description["splits"] = [table_checks.describe_split(p) for p in sorted((Path(path) / "splits").glob("*.json"))]
         return description
     if kind == "table":
-        from afford_data import table_checks
-
         return table_checks.describe_table(path)
     if kind == "split":
-        from afford_data import table_checks
-
         return table_checks.describe_split(path)
-    from afford_data import inspect
-
     return {"kind": "bag", **inspect.describe_bag(path)}
 
 
@@ -178,8 +160,6 @@ def doctor(path: Path) -> list[Check]:
     path = Path(path)
     if kind == "session":
         return _check_session(path)
-    from afford_data import table_checks
-
     if kind == "dataset":
         checks = table_checks.check_table(path / DATASET_TABLE)
         for split in sorted((path / "splits").glob("*.json")):
@@ -190,8 +170,6 @@ def doctor(path: Path) -> list[Check]:
     if kind == "split":
         table = path.parent.parent / DATASET_TABLE
         return table_checks.check_split(path, table if table.is_file() else None)
-    from afford_data import inspect
-
     return inspect.check_recording(path)
 
 
@@ -213,8 +191,6 @@ def _describe_session(path: Path) -> dict[str, Any]:
 
 
 def _check_session(path: Path) -> list[Check]:
-    from afford_data import inspect
-
     session = _read_session(path)
     checks = [Check("session.json", True, f"protocol {session.get('protocol')}, seed {session.get('seed')}")]
     partial = sorted(path.glob("trial-*.mcap.part"))

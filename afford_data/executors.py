@@ -5,16 +5,25 @@ A failing task is reported in its Outcome (``"ExcType: message"``, one line) and
 forked (SAPIEN and Vulkan are not fork-safe). ``ray`` runs tasks on a Ray cluster, or on a local Ray
 instance it starts and stops itself. Interrupting the iteration (KeyboardInterrupt, or leaving the loop
 early) cancels the tasks not yet finished.
+
+``native_threads`` caps the thread pools of the native libraries (OpenBLAS under numpy and OpenCV, and
+OpenCV's own) in whatever process runs the tasks, for as long as the executor lives: work that is parallel
+across tasks gains nothing from them on small arrays, and their spinning threads take CPU from the other
+workers (see ``bench/bench_convert.py``).
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import functools
 import multiprocessing
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, Literal
+
+import cv2
+from threadpoolctl import ThreadpoolController
 
 from afford_data.errors import AffordError
 
@@ -39,6 +48,50 @@ def error_line(error: BaseException) -> str:
     """``"ExcType: message"`` on one line."""
     message = " ".join(str(error).split())
     return f"{type(error).__name__}: {message}" if message else type(error).__name__
+
+
+def native_threads() -> dict[str, int]:
+    """The thread counts of this process's native thread pools: ``opencv`` and ``blas`` (the largest)."""
+    blas = [pool.num_threads for pool in _thread_pools().select(user_api="blas").lib_controllers]
+    return {"opencv": cv2.getNumThreads(), "blas": max(blas, default=1)}
+
+
+def limit_native_threads(threads: int) -> Callable[[], None]:
+    """Cap OpenCV's and BLAS's thread pools in this process at ``threads``; returns the function that
+    restores the previous settings."""
+    opencv = cv2.getNumThreads()
+    cv2.setNumThreads(threads)
+    blas = _thread_pools().limit(limits=threads, user_api="blas")
+
+    def restore() -> None:
+        blas.restore_original_limits()
+        cv2.setNumThreads(opencv)
+
+    return restore
+
+
+@functools.cache
+def _thread_pools() -> ThreadpoolController:
+    """The process's native thread pools, found once (finding them walks the loaded libraries)."""
+    return ThreadpoolController()
+
+
+_worker_threads: int | None = None
+"""The native thread cap this worker process was given (None: not a worker, or no cap)."""
+
+
+def _limit_worker(threads: int | None) -> None:
+    """A worker's start (or its first task, for Ray): cap its native threads for the rest of its life."""
+    global _worker_threads
+    if threads is not None and _worker_threads != threads:
+        limit_native_threads(threads)
+        _worker_threads = threads
+
+
+def _call_in_worker(fn: Callable[[Any], Any], item: Any, threads: int | None) -> _Result:
+    """:func:`_call` in a Ray worker, capping its native threads first."""
+    _limit_worker(threads)
+    return _call(fn, item)
 
 
 def _call(fn: Callable[[Any], Any], item: Any) -> _Result:
@@ -71,9 +124,17 @@ class Executor:
 
 
 class InProcessExecutor(Executor):
-    """Runs tasks one after another in this process."""
+    """Runs tasks one after another in this process (native threads capped from creation to close)."""
 
     workers = 1
+
+    def __init__(self, native_threads: int | None = None) -> None:
+        self._restore = limit_native_threads(native_threads) if native_threads is not None else None
+
+    def close(self) -> None:
+        if self._restore is not None:
+            self._restore()
+            self._restore = None
 
     def imap_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Outcome]:
         for index, item in enumerate(items):
@@ -85,13 +146,15 @@ class PoolExecutor(Executor):
     an interruption leaves nothing queued. A worker that dies fails the tasks it held, and the pool is
     replaced for the remaining items."""
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, native_threads: int | None = None) -> None:
         self.workers = workers
+        self.native_threads = native_threads
         self._pool: cf.ProcessPoolExecutor | None = None
 
     def _ensure_pool(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                                initializer=_limit_worker, initargs=(self.native_threads,))
         return self._pool
 
     def close(self) -> None:
@@ -141,7 +204,7 @@ class RayExecutor(Executor):
     """Tasks as Ray remote functions. Connects to ``address`` (a running cluster, or ``"auto"``), or
     starts a local instance with ``workers`` CPUs; shuts Ray down on exit only if it started it."""
 
-    def __init__(self, workers: int, address: str | None) -> None:
+    def __init__(self, workers: int, address: str | None, native_threads: int | None = None) -> None:
         try:
             import ray
         except ImportError:
@@ -156,7 +219,8 @@ class RayExecutor(Executor):
                 raise AffordError(f"cannot connect to Ray at {address}: {error_line(error)}") from None
             self._started = True
         self.workers = max(1, int(ray.cluster_resources().get("CPU", workers)))
-        self._remote = ray.remote(_call)
+        self.native_threads = native_threads
+        self._remote = ray.remote(_call_in_worker)
 
     def close(self) -> None:
         if self._started:
@@ -172,7 +236,7 @@ class RayExecutor(Executor):
         try:
             while True:
                 for index, item in queue:
-                    pending[self._remote.remote(fn_ref, item)] = index
+                    pending[self._remote.remote(fn_ref, item, self.native_threads)] = index
                     if len(pending) >= window:
                         break
                 if not pending:
@@ -190,14 +254,17 @@ class RayExecutor(Executor):
 
 
 def make_executor(kind: Literal["local", "ray"] = "local", *, workers: int = 1,
-                  address: str | None = None) -> Executor:
-    """An executor of ``kind`` with ``workers`` processes (``address`` is for Ray only)."""
+                  address: str | None = None, native_threads: int | None = None) -> Executor:
+    """An executor of ``kind`` with ``workers`` processes (``address`` is for Ray only), whose tasks run with
+    at most ``native_threads`` threads in each native thread pool (None: the libraries' defaults)."""
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
+    if native_threads is not None and native_threads < 1:
+        raise ValueError(f"native_threads must be at least 1, got {native_threads}")
     if kind == "local":
         if address is not None:
             raise ValueError("address is only meaningful with the ray executor")
-        return InProcessExecutor() if workers == 1 else PoolExecutor(workers)
+        return InProcessExecutor(native_threads) if workers == 1 else PoolExecutor(workers, native_threads)
     if kind == "ray":
-        return RayExecutor(workers, address)
+        return RayExecutor(workers, address, native_threads)
     raise ValueError(f"executor kind must be 'local' or 'ray', got {kind!r}")

@@ -39,6 +39,11 @@ from afford_data.topicmap import load_topic_map
 TRIAL_TOPIC = "/afford/trial"
 BAG_SUFFIXES = (".mcap", ".bag", ".db3")
 PART_SUFFIX = ".part"
+NATIVE_THREADS = 1
+"""Threads per native thread pool in each conversion task: trials run in parallel across workers, and
+BLAS's and OpenCV's own threads only spin on one trial's small arrays. Measured on 48 ridge2009 trials in one
+process: the same 14.0 s with 15.3 CPU-seconds instead of 18.9; with two workers the spinning cost 13 %
+of the throughput (bench/bench_convert.py)."""
 
 
 class ConversionFailed(AffordError):
@@ -172,7 +177,7 @@ def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: P
     found, failures = discover(inputs)
     map_arg = str(topic_map) if topic_map is not None else None
     collector = _Collector(RowCache(out, converter, map_text), failures)
-    with make_executor(executor, workers=workers, address=address) as pool:
+    with make_executor(executor, workers=workers, address=address, native_threads=NATIVE_THREADS) as pool:
         plans = [outcome.value if outcome.ok else _Plan(found[outcome.index], error=outcome.error)
                  for outcome in pool.imap_unordered(_plan_input, [(s, map_arg) for s in found])]
         tasks = [(_Task(converter, source, window, map_arg), key, label)

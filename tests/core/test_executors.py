@@ -9,7 +9,14 @@ import time
 
 import pytest
 
-from afford_data.executors import InProcessExecutor, Outcome, PoolExecutor, make_executor
+from afford_data.executors import (
+    InProcessExecutor,
+    Outcome,
+    PoolExecutor,
+    limit_native_threads,
+    make_executor,
+    native_threads,
+)
 
 ITEMS = ["[1, 2]", "{bad", "3", '"x\\ny"', "[1,\n"]
 EXPECTED = {
@@ -77,3 +84,35 @@ def test_keyboard_interrupt_stops_running_tasks_and_cancels_the_rest() -> None:
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+
+
+def threads_in_task(_: object) -> dict[str, int]:
+    """A task reporting the native thread counts of the process that runs it."""
+    return native_threads()
+
+
+def test_native_threads_are_capped_in_pool_workers() -> None:
+    with make_executor("local", workers=2, native_threads=1) as executor:
+        seen = [o.value for o in executor.imap_unordered(threads_in_task, range(6))]
+    assert seen == [{"opencv": 1, "blas": 1}] * 6
+    with make_executor("local", workers=2) as executor:
+        (uncapped,) = [o.value for o in executor.imap_unordered(threads_in_task, [0])]
+    assert uncapped == native_threads()
+
+
+def test_native_threads_are_capped_in_process_until_close() -> None:
+    before = native_threads()
+    restore = limit_native_threads(3)  # a known starting point above the cap, on any machine
+    try:
+        with make_executor("local", workers=1, native_threads=1) as executor:
+            (inside,) = [o.value for o in executor.imap_unordered(threads_in_task, [0])]
+        assert inside == {"opencv": 1, "blas": 1}
+        assert native_threads() == {"opencv": 3, "blas": 3}
+    finally:
+        restore()
+    assert native_threads() == before
+
+
+def test_native_threads_below_one_are_refused() -> None:
+    with pytest.raises(ValueError, match="native_threads must be at least 1, got 0"):
+        make_executor("local", workers=2, native_threads=0)

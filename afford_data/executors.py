@@ -6,10 +6,11 @@ forked (SAPIEN and Vulkan are not fork-safe). ``ray`` runs tasks on a Ray cluste
 instance it starts and stops itself. Interrupting the iteration (KeyboardInterrupt, or leaving the loop
 early) cancels the tasks not yet finished.
 
-``native_threads`` caps the thread pools of the native libraries (OpenBLAS under numpy and OpenCV, and
-OpenCV's own) in whatever process runs the tasks, for as long as the executor lives: work that is parallel
-across tasks gains nothing from them on small arrays, and their spinning threads take CPU from the other
-workers (see ``bench/bench_convert.py``).
+``native_threads`` caps the thread pools of the native libraries (OpenBLAS under numpy and OpenCV,
+OpenCV's own, and Open3D's oneTBB) in whatever process runs the tasks, for as long as the executor lives:
+work that is parallel across tasks gains little from them on small arrays, and their threads (spinning,
+or oversubscribing the cores the other workers need) take CPU from the other workers (see
+``bench/bench_convert.py``).
 """
 
 from __future__ import annotations
@@ -51,23 +52,36 @@ def error_line(error: BaseException) -> str:
 
 
 def native_threads() -> dict[str, int]:
-    """The thread counts of this process's native thread pools: ``opencv`` and ``blas`` (the largest)."""
+    """The thread counts of this process's native thread pools: ``opencv``, ``blas`` (the largest) and
+    ``open3d``."""
     blas = [pool.num_threads for pool in _thread_pools().select(user_api="blas").lib_controllers]
-    return {"opencv": cv2.getNumThreads(), "blas": max(blas, default=1)}
+    return {"opencv": cv2.getNumThreads(), "blas": max(blas, default=1),
+            "open3d": _open3d().utility.get_max_threads()}
 
 
 def limit_native_threads(threads: int) -> Callable[[], None]:
-    """Cap OpenCV's and BLAS's thread pools in this process at ``threads``; returns the function that
-    restores the previous settings."""
-    opencv = cv2.getNumThreads()
+    """Cap OpenCV's, BLAS's and Open3D's thread pools in this process at ``threads``; returns the function
+    that restores the previous settings."""
+    opencv, open3d = cv2.getNumThreads(), _open3d().utility.get_max_threads()
     cv2.setNumThreads(threads)
     blas = _thread_pools().limit(limits=threads, user_api="blas")
+    _open3d().utility.set_max_threads(threads)
 
     def restore() -> None:
+        _open3d().utility.set_max_threads(open3d)
         blas.restore_original_limits()
         cv2.setNumThreads(opencv)
 
     return restore
+
+
+@functools.cache
+def _open3d() -> Any:
+    """Open3D, imported on first use (half a second; only processes that cap their threads need it).
+    threadpoolctl cannot see its oneTBB pool, which only ``open3d.utility.set_max_threads`` bounds."""
+    import open3d
+
+    return open3d
 
 
 @functools.cache

@@ -2,7 +2,9 @@
 bench/results/convert.json).
 
 * throughput: trials/s converting the same 160-trial session with 2 workers against 1, run back to back
-  (each run's rate includes starting its workers, so the session must be long; target ≥ 1.7);
+  twice in the order 2, 1, 1, 2 (so a drift in the machine's speed hits both alike), the faster of each
+  pair counted (as ``timeit`` does: the slower run measured something else too); each run's rate includes
+  starting its workers, so the session must be long; target ≥ 1.7;
 * tracker: frames/s of decoding the front camera's frames and tracking the object in them, against
   decoding the same frames alone (reported; the tracker must stay well above the 15–30 Hz video rate);
 * memory: peak RSS converting a 160-trial session against a 16-trial one (target ≤ 1.2).
@@ -39,6 +41,8 @@ from afford_data import messages
 
 RESULTS = Path(__file__).parent / "results" / "convert.json"
 TARGETS = {"throughput": 1.7, "memory": 1.2}
+THROUGHPUT_ORDER = (2, 1, 1, 2)
+"""Worker counts of the throughput runs, in order."""
 TRIAL_TOPIC = "/afford/trial"
 TRIAL_TYPE = "afford_msgs/msg/TrialEvent"
 
@@ -161,10 +165,15 @@ def main() -> int:
         large = build_session(quick, folder, 160)
         small = first_trials(large, folder, 16)
         pair = first_trials(large, folder, 80) if args.quick else large
-        two = convert_in_process(pair, folder / "two.parquet", 2)
-        one = convert_in_process(pair, folder / "one.parquet", 1)
-        results["throughput"] = {"trials": one["rows"], "one_worker_trials_per_s": one["trials_per_s"],
+        runs: dict[int, list[dict[str, Any]]] = {1: [], 2: []}
+        for repeat, workers in enumerate(THROUGHPUT_ORDER):
+            runs[workers].append(convert_in_process(pair, folder / f"throughput-{repeat}.parquet", workers))
+        one, two = (max(runs[w], key=lambda run: run["trials_per_s"]) for w in (1, 2))
+        results["throughput"] = {"trials": one["rows"], "order": list(THROUGHPUT_ORDER),
+                                 "one_worker_trials_per_s": one["trials_per_s"],
                                  "two_workers_trials_per_s": two["trials_per_s"],
+                                 "every_run_trials_per_s": {str(w): [r["trials_per_s"] for r in runs[w]]
+                                                            for w in (1, 2)},
                                  "ratio": round(two["trials_per_s"] / one["trials_per_s"], 3)}
         small_run = convert_in_process(small, folder / "small.parquet", 1)
         large_run = one if pair is large else convert_in_process(large, folder / "large.parquet", 1)
@@ -175,8 +184,10 @@ def main() -> int:
         results["tracker"] = bench_tracker(quick)
     results["load_average_after"] = round(os.getloadavg()[0], 2)
     throughput, memory, tracker = results["throughput"], results["memory"], results["tracker"]
+    every = throughput["every_run_trials_per_s"]
     print(f"throughput  {throughput['trials']} trials: 1 worker {throughput['one_worker_trials_per_s']:.2f} trials/s, "
-          f"2 workers {throughput['two_workers_trials_per_s']:.2f} trials/s; ratio {throughput['ratio']:.3f}")
+          f"2 workers {throughput['two_workers_trials_per_s']:.2f} trials/s (best of {every['1']} and "
+          f"{every['2']}); ratio {throughput['ratio']:.3f}")
     print(f"tracker     {tracker['frames']} frames of {tracker['size']}: decoding {tracker['decode_fps']:.0f} "
           f"frames/s, particle filter {tracker['tracker_fps']:.0f} frames/s (ratio {tracker['ratio']:.3f}), "
           f"whole video analysis {tracker['video_analysis_fps']:.0f} frames/s "

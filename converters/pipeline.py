@@ -40,10 +40,12 @@ TRIAL_TOPIC = "/afford/trial"
 BAG_SUFFIXES = (".mcap", ".bag", ".db3")
 PART_SUFFIX = ".part"
 NATIVE_THREADS = 1
-"""Threads per native thread pool in each conversion task: trials run in parallel across workers, and
-BLAS's and OpenCV's own threads only spin on one trial's small arrays. Measured on 48 ridge2009 trials in one
-process: the same 14.0 s with 15.3 CPU-seconds instead of 18.9; with two workers the spinning cost 13 %
-of the throughput (bench/bench_convert.py)."""
+"""Threads per native thread pool (BLAS, OpenCV, Open3D) in each conversion task: trials run in parallel
+across workers, and the libraries' own threads only spin on, or oversubscribe the cores for, one trial's small
+arrays. Measured on 48 ridge2009 trials in one process: BLAS and OpenCV capped, the same 14.0 s with 15.3
+CPU-seconds instead of 18.9; Open3D's extra thread did 0.9 CPU-s for 0.2 s of wall time. On 160 trials, 2
+workers against 1: ratio 1.62–1.68 with BLAS and OpenCV capped, 1.77 with Open3D capped too
+(bench/bench_convert.py)."""
 
 
 class ConversionFailed(AffordError):

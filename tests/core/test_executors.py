@@ -94,7 +94,7 @@ def threads_in_task(_: object) -> dict[str, int]:
 def test_native_threads_are_capped_in_pool_workers() -> None:
     with make_executor("local", workers=2, native_threads=1) as executor:
         seen = [o.value for o in executor.imap_unordered(threads_in_task, range(6))]
-    assert seen == [{"opencv": 1, "blas": 1}] * 6
+    assert seen == [{"opencv": 1, "blas": 1, "open3d": 1}] * 6
     with make_executor("local", workers=2) as executor:
         (uncapped,) = [o.value for o in executor.imap_unordered(threads_in_task, [0])]
     assert uncapped == native_threads()
@@ -102,12 +102,14 @@ def test_native_threads_are_capped_in_pool_workers() -> None:
 
 def test_native_threads_are_capped_in_process_until_close() -> None:
     before = native_threads()
-    restore = limit_native_threads(3)  # a known starting point above the cap, on any machine
+    restore = limit_native_threads(3)  # above the cap on any machine (Open3D: at most the core count)
+    outer = native_threads()
+    assert outer["opencv"] == outer["blas"] == 3
     try:
         with make_executor("local", workers=1, native_threads=1) as executor:
             (inside,) = [o.value for o in executor.imap_unordered(threads_in_task, [0])]
-        assert inside == {"opencv": 1, "blas": 1}
-        assert native_threads() == {"opencv": 3, "blas": 3}
+        assert inside == {"opencv": 1, "blas": 1, "open3d": 1}
+        assert native_threads() == outer
     finally:
         restore()
     assert native_threads() == before

@@ -113,6 +113,8 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     learn.add_argument("--out", type=Path, required=True, help="report directory")
     learn.add_argument("--seed", type=int, default=0)
     learn.add_argument("--quick", action="store_true")
+    learn.add_argument("--categories", type=int, metavar="K",
+                       help="mar2015: use K affordance categories instead of the discovered K_best")
     learn.set_defaults(handler=_learn)
 
     reproduce = verbs.add_parser("reproduce", help="record, convert, publish and learn from nothing")
@@ -200,7 +202,7 @@ def _learn(args: argparse.Namespace) -> int:
     from afford_data import pipeline
 
     results = pipeline.learn(args.protocol, args.out, dataset=args.dataset, table=args.table,
-                             quick=args.quick, seed=args.seed)
+                             quick=args.quick, seed=args.seed, categories=args.categories)
     print(pipeline.format_metrics(results))
     print(f"report: {args.out / 'results.md'}")
     return 0

@@ -3,9 +3,10 @@ performs it.
 
 :func:`run_online_experiment` fits the model on every trial of a published dataset
 (``learners.mar2015.fit_final_model``), records ``trials_per_pose`` new trials of each of the dataset's
-tool-poses (session seeds of their own, so new view poses and cube placements; the dataset's rig: image size
-and pull speed) and converts them along the real perception path. For each new trial the model predicts the
-category from the 75 tool features and picks the approach offset whose prototype effect is largest;
+tool-poses (session seeds of their own, so new view poses, cube placements and hand-overs; the dataset's
+rig: image size, pull speed, grasp turn and tracker noise) and converts them along the real perception
+path. For each new trial the model predicts the category from the 75 tool features and picks the approach
+offset whose prototype effect is largest;
 ``recorder.mar2015.perform_pull`` performs that pull with the trial's seed and returns the cube's
 displacement. :func:`add_to_report` writes the metrics into a ``learn`` report: ``goal_accuracy`` (share of
 pulls that displace the cube by more than 5 cm) and ``mean_abs_error`` (mean |prototype effect at the chosen
@@ -57,7 +58,7 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
 
     ``trials_per_pose`` defaults to 6 (the paper's), 2 with ``quick`` (which also selects the quick model
     budget and, without ``rig``, the quick rig). ``rig`` is the recorder config the dataset was recorded with
-    (a ``session.json``'s ``config``): its image size and pull speed are used again. Returns
+    (a ``session.json``'s ``config``): its image size, pull speed and noises are used again. Returns
     ``{"metrics": {name: {"mean", "std", "paper", "folds"}}, "online": {...}}`` (JSON-able; the same inputs
     and seed give the same result); trials whose tool view does not convert are listed under ``failures``.
     """
@@ -72,7 +73,7 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
     dataset, out = Path(dataset), Path(out)
     model = learner.fit_final_model(dataset=dataset, quick=quick, seed=seed)
     tool_poses = _tool_poses(read_table(dataset / "features.parquet"))
-    rig_options = {} if rig is None else {"resolution": tuple(rig["resolution"]), "pull_speed": rig["pull_speed"]}
+    rig_options = {} if rig is None else _rig_options(recorder, rig)
     config = recorder.make_config(quick=quick, trials_per_pose=n_trials, **rig_options)
     seeds = {f"{tool}/{pose}": session_seed(seed, f"{tool}/{pose}") for tool, pose in tool_poses}
     sessions = [
@@ -84,13 +85,14 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
     summary = converter.convert(sessions, out / TABLE_FILE, workers=workers, executor=executor, address=address,
                                 allow_failures=True)
     table = read_table(out / TABLE_FILE)
-    trials = _act(model, table, recorder, learner, config.pull_speed)
+    trials = _act(model, table, recorder, learner, config)
     per_pose = _per_tool_pose(trials, list(seeds))
     return {
         "metrics": _metrics(trials, per_pose),
         "online": {
             "trials_per_pose": n_trials, "goal_displacement_m": GOAL_DISPLACEMENT_M,
-            "rig": {"resolution": list(config.resolution), "pull_speed": config.pull_speed},
+            "rig": {"resolution": list(config.resolution), "pull_speed": config.pull_speed,
+                    "grasp_turn_deg": config.grasp_turn_deg, "tracker_noise": config.tracker_noise},
             "session_seeds": seeds, "k_best": int(model.prototypes_.shape[0]),
             "prototypes_m": model.prototypes_.round(12).tolist(),
             "svm": {key: float(value) for key, value in model.classifier_.best_params_.items()},
@@ -124,7 +126,15 @@ def add_to_report(report: Path, online: Mapping[str, Any]) -> None:
     write_atomic(report / "results.md", (kept + "\n\n" + _section(online) + "\n").encode())
 
 
-def _act(model: Any, table: Any, recorder: Any, learner: Any, pull_speed: float) -> list[dict[str, Any]]:
+def _rig_options(recorder: Any, rig: Mapping[str, Any]) -> dict[str, Any]:
+    """The recorder options that repeat the rig of a recorded session ``config`` (a noise that a session
+    from before its option does not name is the value it was recorded with: the option's old default)."""
+    config = recorder.Config.from_json(dict(rig))
+    return {"resolution": config.resolution, "pull_speed": config.pull_speed,
+            "grasp_turn": config.grasp_turn_deg, "tracker_noise": config.tracker_noise}
+
+
+def _act(model: Any, table: Any, recorder: Any, learner: Any, config: Any) -> list[dict[str, Any]]:
     """Per row of the online ``table``: predict the category, pull from the offset of the largest prototype
     effect in the simulator (with the trial's seed), and what happened."""
     X = table.view("tool")
@@ -135,7 +145,7 @@ def _act(model: Any, table: Any, recorder: Any, learner: Any, pull_speed: float)
     for i, sample_id in enumerate(columns["sample_id"]):
         tool, pose, seed = columns["tool"][i], columns["pose"][i], int(columns["seed"][i])
         offset = recorder.OFFSETS_M[actions[i]]
-        measured = recorder.perform_pull(tool, pose, offset, seed, pull_speed=pull_speed)
+        measured = recorder.perform_pull(tool, pose, offset, seed, config=config)
         trials.append({"sample_id": sample_id, "tool_pose": f"{tool}/{pose}", "seed": seed,
                        "category": int(categories[i]), "recorded_category": int(recorded[i]), "offset_m": offset,
                        "predicted_m": float(model.prototypes_[categories[i], actions[i]]),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from inspect import signature
 from pathlib import Path
 from typing import Any
 
@@ -56,15 +57,23 @@ def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Pat
 
 
 def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path | None = None,
-          quick: bool = False, seed: int = 0) -> dict[str, Any]:
-    """Run ``protocol``'s experiment; by default on its published v1 dataset."""
+          quick: bool = False, seed: int = 0, categories: int | None = None) -> dict[str, Any]:
+    """Run ``protocol``'s experiment; by default on its published v1 dataset. ``categories`` fixes the number
+    of affordance categories of a protocol that discovers them (mar2015)."""
     module = registry.module(protocol, "learners")
+    options: dict[str, Any] = {}
+    if categories is not None:
+        if "categories" not in signature(module.learn).parameters:
+            raise InputError(f"{protocol} does not discover its categories; --categories is for mar2015")
+        if categories < 2:
+            raise InputError(f"--categories must be at least 2, got {categories}")
+        options["categories"] = categories
     if dataset is None and table is None:
         dataset = datasets.default_root() / protocol / "v1"
         if not dataset.is_dir():
             raise InputError(f"no published dataset at {dataset}; pass --dataset or --table, "
                              f"or run `afford reproduce {protocol}`")
-    return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed)
+    return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed, **options)
 
 
 QUICK_RECORDING: dict[str, dict[str, Any]] = {"mar2015": {"trials_per_pose": 3}}

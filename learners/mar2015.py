@@ -168,7 +168,7 @@ def rmse(Y_true: np.ndarray, Y_pred: np.ndarray) -> float:
 
 
 def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, quick: bool = False,
-          seed: int = 0) -> dict[str, Any]:
+          seed: int = 0, categories: int | None = None) -> dict[str, Any]:
     """The paper's Table I (and an offline reading of Table II) on a mar2015 table.
 
     With ``dataset`` (a published ``datasets/mar2015/<version>/`` directory) its ``features.parquet`` (or
@@ -176,9 +176,11 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     refused when the table changed; with only ``table`` both splits are generated from ``tool_pose``.
     Category discovery runs on all affordance vectors (1000 rounds, K = 2 … ⌈tool-poses/2⌉); the prediction
     test clusters each training part into K_best categories, the leave-one-out test keeps the prototypes
-    discovered on all data (as the authors' code does). ``quick`` runs 50 rounds and at most two 5 × 5 grid
-    rounds. Writes ``results.json`` (same inputs and seed → same bytes), ``results.md`` and
-    ``figures/*.png`` under ``out``; returns the results.
+    discovered on all data (as the authors' code does). ``categories`` fixes the number of categories instead
+    (the authors' code also runs with K = 3 alone): the prototypes are then the best of the k-means replicates
+    with that K on all data, and discovery still runs for ``k_best`` and its histogram. ``quick`` runs 50
+    rounds and at most two 5 × 5 grid rounds. Writes ``results.json`` (same inputs and seed → same bytes),
+    ``results.md`` and ``figures/*.png`` under ``out``; returns the results.
     """
     from afford_data.provenance import collect, write_atomic
     from learners import mar2015_report
@@ -190,24 +192,24 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     seeds = np.random.SeedSequence(seed).spawn(1 + sum(len(split.folds) for split, _ in splits.values()))
     fold_seeds = iter(int(s.generate_state(1)[0]) for s in seeds[1:])
 
-    discovery = _discover(Y, groups, budget, int(seeds[0].generate_state(1)[0]))
-    k_best, k_max = discovery.n_clusters_, discovery.k_range[1]
+    discovery, reference = _categories(Y, groups, budget, seeds[0], categories)
+    k_best, k_max, k_used = discovery.n_clusters_, discovery.k_range[1], len(reference)
 
     def model(seed_: int, prototypes: np.ndarray | None = None) -> ToolAffordanceModel:
         classifier = RecursiveGridSearchSVC(max_rounds=budget["max_rounds"], n_points=budget["n_points"])
-        return ToolAffordanceModel(n_categories=k_best, prototypes=prototypes, n_init=budget["n_init"],
+        return ToolAffordanceModel(n_categories=k_used, prototypes=prototypes, n_init=budget["n_init"],
                                    classifier=classifier, random_state=seed_)
 
     scores: dict[str, list[float]] = {name: [] for name in PAPER if not name.startswith("k_best")}
-    confusion = {key: np.zeros((k_best, k_best), dtype=np.int64) for key in ("prediction", "leave_one_out")}
+    confusion = {key: np.zeros((k_used, k_used), dtype=np.int64) for key in ("prediction", "leave_one_out")}
     folds: dict[str, list[dict[str, Any]]] = {"prediction": [], "leave_one_out": []}
     for key, (split, _) in splits.items():
         for fold in split.folds:
             train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
-            prototypes = discovery.cluster_centers_ if key == "leave_one_out" else None
+            prototypes = reference if key == "leave_one_out" else None
             fitted = model(next(fold_seeds), prototypes).fit(X[train], Y[train])
             record, truth, guess = _score_fold(fitted, X[test], Y[test], with_actions=key == "prediction")
-            aligned = _alignment(fitted.prototypes_, discovery.cluster_centers_)
+            aligned = _alignment(fitted.prototypes_, reference)
             np.add.at(confusion[key], (aligned[truth], aligned[guess]), 1)
             prefix = "prediction" if key == "prediction" else "loo"
             for name, value in record.items():
@@ -216,6 +218,7 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
                                "held_out": sorted(set(groups[test])) if key == "leave_one_out" else None,
                                "svm": {k: float(v) for k, v in fitted.classifier_.best_params_.items()}})
 
+    labels = nearest_prototype(Y, reference)
     sklearn_best = int(discovery.k_values_[np.argmax(discovery.winner_counts_["sklearn"])])
     metrics = {name: _metric(values, PAPER[name]) for name, values in scores.items()}
     for name, value, winners in (("k_best", k_best, discovery.winners_["somtoolbox"]),
@@ -229,11 +232,13 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
             "k_values": discovery.k_values_.tolist(),
             "winner_counts": {v: c.tolist() for v, c in discovery.winner_counts_.items()},
             "k_best": k_best, "best_round": discovery.best_round_,
-            "prototypes_m": discovery.cluster_centers_.round(12).tolist(),
-            "sizes": np.bincount(discovery.labels_, minlength=k_best).tolist(),
+            "k": k_used, "k_source": "discovered" if categories is None else "fixed",
+            "prototypes_m": reference.round(12).tolist(),
+            "sizes": np.bincount(labels, minlength=k_used).tolist(),
+            "members": [_members(groups[labels == k]) for k in range(k_used)],
         },
         "folds": folds,
-        "confusion": {"labels": list(range(k_best)), **{k: m.tolist() for k, m in confusion.items()}},
+        "confusion": {"labels": list(range(k_used)), **{k: m.tolist() for k, m in confusion.items()}},
         "provenance": collect({
             "table": {"sha256": feature_table.sha256, "rows": len(feature_table),
                       "provenance": feature_table.provenance},
@@ -257,25 +262,38 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
 
 
 def fit_final_model(*, dataset: Path | None = None, table: Path | None = None, quick: bool = False,
-                    seed: int = 0) -> ToolAffordanceModel:
+                    seed: int = 0, categories: int | None = None) -> ToolAffordanceModel:
     """The model the robot acts with online (paper §III-C), fitted on every trial of a mar2015 table.
 
-    The table is loaded and checked as by :func:`learn`; the categories are those :func:`learn` discovers
-    with the same ``quick`` and ``seed`` (its ``results.json`` → ``categories``), and the SVMs, with
-    :func:`learn`'s grid search, are trained on all the trials, seeded from a stream no fold of :func:`learn`
-    uses.
+    The table is loaded and checked as by :func:`learn`; the categories are those :func:`learn` finds with
+    the same ``quick``, ``seed`` and ``categories`` (its ``results.json`` → ``categories``), and the SVMs,
+    with :func:`learn`'s grid search, are trained on all the trials, seeded from a stream no fold of
+    :func:`learn` uses.
     """
     feature_table, _ = _load(dataset, table)
     X, Y = feature_table.view("tool"), cap_effects(feature_table.view("effect"))
     budget = QUICK if quick else FULL
     stream = np.random.SeedSequence(seed).spawn(1)[0]  # learn's discovery seed
-    discovery = _discover(Y, feature_table.column(GROUP_COLUMN).astype(str), budget,
-                          int(stream.generate_state(1)[0]))
+    _, prototypes = _categories(Y, feature_table.column(GROUP_COLUMN).astype(str), budget, stream, categories)
     classifier = RecursiveGridSearchSVC(max_rounds=budget["max_rounds"], n_points=budget["n_points"])
-    model = ToolAffordanceModel(n_categories=discovery.n_clusters_, prototypes=discovery.cluster_centers_,
+    model = ToolAffordanceModel(n_categories=len(prototypes), prototypes=prototypes,
                                 n_init=budget["n_init"], classifier=classifier,
                                 random_state=int(stream.spawn(1)[0].generate_state(1)[0]))
     return model.fit(X, Y)
+
+
+def _categories(Y: np.ndarray, groups: np.ndarray, budget: dict[str, int], stream: np.random.SeedSequence,
+                categories: int | None) -> tuple[CategoryDiscovery, np.ndarray]:
+    """The discovery on all affordance vectors and the prototypes the experiment uses: the discovered ones,
+    or, with ``categories``, the lowest-inertia k-means of that many clusters (seeded from the same stream)."""
+    random_state = int(stream.generate_state(1)[0])
+    discovery = _discover(Y, groups, budget, random_state)
+    if categories is None:
+        return discovery, discovery.cluster_centers_
+    if not isinstance(categories, numbers.Integral) or not 2 <= categories < len(Y):
+        raise ValueError(f"categories must be an integer from 2 to {len(Y) - 1}, got {categories!r}")
+    runs = batched_kmeans(Y, int(categories), budget["n_init"], random_state=random_state)
+    return discovery, runs.centers[np.argmin(runs.inertia)]
 
 
 def _discover(Y: np.ndarray, groups: np.ndarray, budget: dict[str, int], random_state: int) -> CategoryDiscovery:
@@ -298,6 +316,12 @@ def _score_fold(model: ToolAffordanceModel, X: np.ndarray, Y: np.ndarray, *, wit
         record["action_goal_accuracy"] = float(np.mean(achieved > GOAL_DISPLACEMENT_M))
         record["action_effect_error"] = float(np.mean(np.abs(predicted[rows, action] - achieved)))
     return record, truth, guess
+
+
+def _members(groups: np.ndarray) -> dict[str, int]:
+    """How many trials of each tool-pose a category holds, the most first (ties by name)."""
+    names, counts = np.unique(groups, return_counts=True)
+    return {str(names[i]): int(counts[i]) for i in sorted(range(len(names)), key=lambda i: (-counts[i], names[i]))}
 
 
 def _alignment(prototypes: np.ndarray, reference: np.ndarray) -> np.ndarray:

@@ -32,15 +32,31 @@ def figures(directory: Path, discovery: CategoryDiscovery, results: dict[str, An
     fig.suptitle(f"K_best over {discovery.n_rounds} k-means rounds (paper Fig. 6: K_best = 3)", y=1.03)
     fig.savefig(directory / _FILES["k_best"], dpi=120, bbox_inches="tight")
 
-    offsets = results["config"]["offsets_cm"]
-    sizes = results["categories"]["sizes"]
-    fig = Figure(figsize=(6.4, 3.8))
-    ax = fig.add_subplot()
-    for i, prototype in enumerate(discovery.cluster_centers_):
-        ax.plot(offsets, prototype, "o-", label=f"category {i} ({sizes[i]} trials)")
-    ax.set(xticks=offsets, xlabel="approach offset [cm]", ylabel="cube displacement [m]",
-           title=f"Prototype affordance vectors, K_best = {k_best} (paper Fig. 7)")
-    ax.legend(frameon=False)
+    categories = results["categories"]
+    offsets, k = results["config"]["offsets_cm"], categories["k"]
+    goal = results["config"]["goal_displacement_m"]
+    columns = min(k, 4)
+    rows = -(-k // columns)
+    fig = Figure(figsize=(3.1 * columns, 2.5 * rows + 0.6))
+    axes = fig.subplots(rows, columns, sharex=True, sharey=True, squeeze=False)
+    for i, axis in enumerate(axes.flat):
+        if i >= k:
+            axis.set_visible(False)
+            continue
+        axis.plot(offsets, categories["prototypes_m"][i], "o-", color=f"C{i % 10}")
+        axis.axhline(goal, color="grey", linestyle=":", linewidth=1)
+        members = list(categories["members"][i])
+        leading = ", ".join(members[:3]) + (", …" if len(members) > 3 else "")
+        moving = moving_offsets(categories["prototypes_m"][i], offsets, goal)
+        axis.set_title(f"{i}: {categories['sizes'][i]} trials, moves from {moving}\n{leading}", fontsize=8)
+        axis.set(xticks=offsets[::2])
+    for axis in axes[-1]:
+        axis.set_xlabel("approach offset [cm]")
+    for axis in axes[:, 0]:
+        axis.set_ylabel("displacement [m]")
+    which = f"K_best = {k_best}" if categories["k_source"] == "discovered" else f"K fixed at {k}"
+    fig.suptitle(f"Prototype affordance vectors, {which} (paper Fig. 7); dotted: the {goal:g} m goal", y=1.0)
+    fig.tight_layout()
     fig.savefig(directory / _FILES["prototypes"], dpi=120, bbox_inches="tight")
 
     confusion = results["confusion"]
@@ -56,7 +72,7 @@ def figures(directory: Path, discovery: CategoryDiscovery, results: dict[str, An
         ticks = confusion["labels"]
         ax.set(xticks=ticks, yticks=ticks, xlabel="predicted category", title=title,
                ylabel="category of the recorded effects" if i == 0 else "")
-    fig.suptitle("Held-out trials, pooled over folds (categories aligned to the discovered prototypes)", y=1.03)
+    fig.suptitle("Held-out trials, pooled over folds (categories aligned to the all-data prototypes)", y=1.03)
     fig.savefig(directory / _FILES["confusion"], dpi=120, bbox_inches="tight")
 
     folds = results["folds"]["leave_one_out"]
@@ -71,6 +87,19 @@ def figures(directory: Path, discovery: CategoryDiscovery, results: dict[str, An
     ax.legend(frameon=False, ncol=2)
     fig.savefig(directory / _FILES["per_tool_pose"], dpi=120, bbox_inches="tight")
     return {key: f"figures/{name}" for key, name in _FILES.items()}
+
+
+def moving_offsets(prototype: list[float], offsets: list[int], goal: float) -> str:
+    """The approach offsets (cm) whose prototype effect exceeds ``goal``, as ranges: "−5 … 0, +3"."""
+    moving = [o for o, effect in zip(offsets, prototype, strict=True) if effect > goal]
+    runs: list[list[int]] = []
+    for offset in moving:
+        if runs and offset == runs[-1][-1] + 1:
+            runs[-1].append(offset)
+        else:
+            runs.append([offset])
+    text = ", ".join(f"{r[0]:+d}" if len(r) == 1 else f"{r[0]:+d} … {r[-1]:+d}" for r in runs)
+    return text.replace("+0", "0").replace("-", "−") if text else "nowhere"
 
 
 def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, str]) -> str:
@@ -99,8 +128,9 @@ def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, 
         "prototype), trace(confusion) / N_test. rMSE: √(mean over test trials and the 11 actions of "
         "(recorded − predicted prototype)²), pooled over the test trials of the prediction split and per "
         "held-out tool-pose (one fold) for leave-one-out, whose score is the mean over tool-poses.",
-        "- Prediction: k-means (K_best) on the training part, 3/4 of each tool-pose's trials. Leave-one-out: "
-        "the prototypes discovered on all the data, the SVMs retrained per fold (the authors' protocol).",
+        f"- Prediction: k-means (K = {categories['k']}, {categories['k_source']}) on the training part, 3/4 of "
+        "each tool-pose's trials. Leave-one-out: the prototypes found on all the data, the SVMs retrained per "
+        "fold (the authors' protocol).",
         "- Action selection (the paper's Table II is an online experiment): on the prediction split's test "
         "trials, the approach offset with the largest predicted effect, scored with the effect recorded "
         f"for that offset (displaced: more than {config['goal_displacement_m']} m).",
@@ -108,12 +138,18 @@ def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, 
         "## Categories", "",
         f"K = {config['k_range'][0]} … {config['k_range'][1]}, {config['n_rounds']} rounds of k-means "
         f"(best of {config['n_init']} k-means++ replicates), DB index `{config['db_index']}`, "
-        f"selection `{config['k_selection']}`; K_best = {categories['k_best']} "
-        f"(trials per category {categories['sizes']}).", "",
+        f"selection `{config['k_selection']}`; K_best = {categories['k_best']}; the experiment uses "
+        f"K = {categories['k']} ({categories['k_source']}; trials per category {categories['sizes']}).", "",
         "| K | " + " | ".join(str(k) for k in categories["k_values"]) + " |",
         "|---|" + "---|" * len(categories["k_values"]),
         *(f"| rounds won, {variant} | " + " | ".join(str(c) for c in counts) + " |"
           for variant, counts in categories["winner_counts"].items()),
+        "", f"| category | trials | displaced > {config['goal_displacement_m']:g} m from offsets [cm] | tool-poses "
+        "(trials) |", "|---|---|---|---|",
+        *(f"| {i} | {size} | {moving_offsets(prototype, config['offsets_cm'], config['goal_displacement_m'])} | "
+          + ", ".join(f"{name} ({count})" for name, count in members.items()) + " |"
+          for i, (size, prototype, members) in enumerate(zip(categories["sizes"], categories["prototypes_m"],
+                                                             categories["members"], strict=True))),
         "", "## Folds", "",
         "| split | fold | held out | train / test | accuracy | rMSE [m] | SVM C, γ |", "|---|---|---|---|---|---|---|",
     ]

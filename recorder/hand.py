@@ -34,14 +34,17 @@ def yaw_rotation(yaw: float) -> list[float]:
 
 
 class Hand:
-    """A hand holding ``tool`` in grasp ``pose`` on ``stage``; :meth:`update` runs before every physics step
-    (it is registered in ``stage.before_step``)."""
+    """A hand holding ``tool`` in grasp ``pose`` (turned a further ``turn_deg`` about the handle) on
+    ``stage``; :meth:`update` runs before every physics step (it is registered in ``stage.before_step``)."""
 
-    def __init__(self, stage: Stage, tool: tools.ToolSpec, pose: str, *, render: bool = True) -> None:
+    def __init__(self, stage: Stage, tool: tools.ToolSpec, pose: str, *, turn_deg: float = 0.0,
+                 render: bool = True) -> None:
         self._stage = stage
         self.tool = tool
-        self.grasp = sapien.Pose(list(tools.TOOLTIP_IN_HAND), yaw_rotation(tools.grasp_yaw(pose)))
-        """The tool frame (origin at the tooltip) in the hand frame."""
+        self.grasp = sapien.Pose(list(tools.TOOLTIP_IN_HAND),
+                                 yaw_rotation(tools.grasp_yaw(pose) + float(np.deg2rad(turn_deg))))
+        """The tool frame (origin at the tooltip) in the hand frame: the grasp's turn about the handle plus
+        ``turn_deg``, how far this hand-over missed it; the tooltip stays on the handle axis."""
         builder = stage.scene.create_actor_builder()
         material = sapien.physx.PhysxMaterial(*TOOL_FRICTION, 0.0)
         paint = sapien.render.RenderMaterial(base_color=[0.0, 0.0, 0.0, 1.0], emission=[*TOOL_COLOUR, 1.0],

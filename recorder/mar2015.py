@@ -10,7 +10,7 @@ the near edge of the table. A trial is one affordance vector:
    tooltip (known from the kinematics) are published in the eye's optical frame.
 2. **Eleven pulls**, approach offsets −5 … +5 cm in 1 cm steps (+ is to the robot's left). For each, the eye
    (turned back to the table) captures the cube; the hand moves the tooltip 10 cm above the point 3 cm
-   behind the cube's tracked position (the true one with 2 mm tracker noise) plus the offset, lowers it to
+   behind the cube's tracked position (the true one plus tracker noise) plus the offset, lowers it to
    just above the table (stopping on top of the cube where a part of the tool would come down on it),
    drags it 20 cm towards the robot, lifts it and moves back out of sight. When the cube has come to rest
    the eye captures it again, and the cube is put back near its home position.
@@ -42,10 +42,15 @@ without the ``/msg/`` of their full names):
 
 The ``parameters_json`` of every TrialEvent holds the tool (and its description), the pose, ``tool_pose``,
 the eleven offsets (m), the cube's size and home (table frame), the behind and drag distances, the pull
-speed and the image size; the events of a pull add ``pull`` (0 … 10) and ``offset_m``.
+speed, the trial's grasp turn (``grasp_turn_deg``, also in ``hand`` → ``tooltip``) and the image size;
+the events of a pull add ``pull`` (0 … 10) and ``offset_m``.
 
 Default session: 7 tools × 3 poses × 20 trials = 420 trials, interleaved (trial ``i`` is tool-pose
 ``i mod 21``, tool-major). ``--quick``: ``stick``, ``hook`` and ``rake`` in all three poses once, 320×240.
+Two noises vary the trials beyond the view pose and the cube's placement: ``--tracker-noise`` (sigma of
+the aimed-at cube position, default 2 mm) and ``--grasp-turn`` (sigma of how far each hand-over turns the
+tool about its handle, default 0°: the paper's simulator fixes the grasp; the tooltip stays put either way).
+``docs/mar2015-categories/`` measures what they do to the discovered categories.
 
 The closed loop uses :func:`perform_pull`: one pull of a tool-pose from a chosen offset on a fresh,
 unrendered stage, returning the cube's displacement.
@@ -86,7 +91,7 @@ CUBE_JITTER, CUBE_YAW_DEG = 0.01, 5.0
 """Per-trial placement noise of the cube home: position sigma (m) and yaw sigma (degrees)."""
 PUT_BACK_JITTER, PUT_BACK_YAW_DEG = 0.003, 3.0
 TRACKER_NOISE = 0.002
-"""Sigma (m) of the tracked cube position the approach aims at."""
+"""Default sigma (m) of the tracked cube position the approach aims at (``Config.tracker_noise``)."""
 BEHIND, DRAG, APPROACH_HEIGHT = 0.03, 0.20, 0.10
 TOOLTIP_HEIGHT = 0.003 + tools.HEIGHT / 2
 """Tooltip height above the table while pulling: the end-effector's bars clear the table by 3 mm."""
@@ -109,7 +114,10 @@ FRAMES = {"table": "table", "eye": "camera_left_optical", "hand": "hand", "toolt
 
 @dataclass(frozen=True)
 class Config:
-    """What a session varies: tools, poses, trials per tool-pose, image size, pull speed (m/s)."""
+    """What a session varies: tools, poses, trials per tool-pose, image size, pull speed (m/s), and the two
+    noises of a trial: ``grasp_turn_deg``, the sigma (degrees) of how far each hand-over turns the tool about
+    its handle away from the grasp's nominal orientation (0: every trial holds it exactly; the tooltip stays
+    put either way), and ``tracker_noise``, the sigma (m) of the cube position each approach aims at."""
 
     tools: tuple[str, ...] = TOOL_NAMES
     poses: tuple[str, ...] = POSE_NAMES
@@ -117,6 +125,8 @@ class Config:
     resolution: tuple[int, int] = (640, 480)
     pull_speed: float = 0.15
     compression: str = "zstd"
+    grasp_turn_deg: float = 0.0
+    tracker_noise: float = TRACKER_NOISE
 
     @property
     def tool_poses(self) -> list[tuple[str, str]]:
@@ -161,6 +171,10 @@ class Config:
             raise InputError(f"--resolution must be between 64x48 and 4096x4096, got {width}x{height}")
         if not 0.02 <= self.pull_speed <= 0.5:
             raise InputError(f"--pull-speed must be between 0.02 and 0.5 m/s, got {self.pull_speed}")
+        if not 0.0 <= self.grasp_turn_deg <= 45.0:
+            raise InputError(f"--grasp-turn must be between 0 and 45 degrees, got {self.grasp_turn_deg}")
+        if not 0.0 <= self.tracker_noise <= 0.03:
+            raise InputError(f"--tracker-noise must be between 0 and 0.03 m, got {self.tracker_noise}")
         return self
 
 
@@ -183,11 +197,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="trials (affordance vectors) per tool-pose (default 20, --quick 1)")
     group.add_argument("--resolution", metavar="WxH", help="eye image size (default 640x480, --quick 320x240)")
     group.add_argument("--pull-speed", type=float, metavar="M/S", help="drag speed in m/s (default 0.15)")
+    group.add_argument("--grasp-turn", type=float, metavar="DEG",
+                       help="sigma of each hand-over's turn of the tool about its handle (default 0)")
+    group.add_argument("--tracker-noise", type=float, metavar="M",
+                       help=f"sigma of the cube position each approach aims at (default {TRACKER_NOISE})")
 
 
 def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None,
                 poses: str | Sequence[str] | None = None, trials_per_pose: int | None = None,
-                resolution: str | tuple[int, int] | None = None, pull_speed: float | None = None) -> Config:
+                resolution: str | tuple[int, int] | None = None, pull_speed: float | None = None,
+                grasp_turn: float | None = None, tracker_noise: float | None = None) -> Config:
     """The session config from the protocol options (None = the default, or the --quick default)."""
     config = QUICK if quick else DEFAULT
     changes: dict[str, Any] = {}
@@ -201,6 +220,10 @@ def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None
         changes["resolution"] = parse_resolution(resolution) if isinstance(resolution, str) else tuple(resolution)
     if pull_speed is not None:
         changes["pull_speed"] = float(pull_speed)
+    if grasp_turn is not None:
+        changes["grasp_turn_deg"] = float(grasp_turn)
+    if tracker_noise is not None:
+        changes["tracker_noise"] = float(tracker_noise)
     return replace(config, **changes).validate()
 
 
@@ -250,7 +273,9 @@ class Trial(Episode):
         self.cube_body = objects.body_of(self.cube)
         self.home = self._placement(CUBE_HOME, CUBE_JITTER, CUBE_YAW_DEG)
         self._put_cube(self.home)
-        self.hand = Hand(self.stage, self.tool, pose, render=render)
+        # Drawn only when it varies, so sessions recorded before the option existed resume unchanged.
+        self.grasp_turn_deg = float(self.rng.normal(0.0, config.grasp_turn_deg)) if config.grasp_turn_deg else 0.0
+        self.hand = Hand(self.stage, self.tool, pose, turn_deg=self.grasp_turn_deg, render=render)
         self.hand.place(sapien.Pose(list(self.stage.to_world(REST))))
         self.eye = Camera(self.stage, eye_camera(config)) if render else None
         self.phase = "trial_start"
@@ -267,7 +292,7 @@ class Trial(Episode):
             "tool_pose": f"{self.tool.name}/{self.pose}", "offsets_m": list(OFFSETS_M),
             "cube": {"size": CUBE_SIZE, "home": np.round(self.home.p, 6).tolist(), "frame": FRAMES["table"]},
             "behind_m": BEHIND, "drag_m": DRAG, "pull_speed": self.config.pull_speed,
-            "tooltip_in_hand": list(tools.TOOLTIP_IN_HAND),
+            "tooltip_in_hand": list(tools.TOOLTIP_IN_HAND), "grasp_turn_deg": round(self.grasp_turn_deg, 6),
             "image": {"width": self.config.resolution[0], "height": self.config.resolution[1]},
         }
 
@@ -324,7 +349,7 @@ class Trial(Episode):
         self.pull_index, self.offset = index, offset
         self._enter("pre_capture", observer)
         before = self.cube.pose.p.copy()
-        tracked = self.stage.to_table(before)[:2] + self.rng.normal(0.0, TRACKER_NOISE, 2)
+        tracked = self.stage.to_table(before)[:2] + self.rng.normal(0.0, self.config.tracker_noise, 2)
         target = self.stage.to_world([tracked[0] + BEHIND, tracked[1] + offset, TOOLTIP_HEIGHT])
         self._enter("action_start", observer)
         self.hand.move_to(self.hand.hand_for_tooltip(np.add(target, [0.0, 0.0, APPROACH_HEIGHT])), TRANSIT_SPEED)
@@ -384,20 +409,20 @@ def cube_spec() -> objects.ObjectSpec:
                               dynamic_friction=CUBE_FRICTION[1], parts=(part,))
 
 
-def perform_pull(tool: str, pose: str, offset_m: float, seed: int, *, pull_speed: float = DEFAULT.pull_speed
-                 ) -> float:
+def perform_pull(tool: str, pose: str, offset_m: float, seed: int, *, config: Config = DEFAULT) -> float:
     """One pull of the closed loop: ``tool`` held in grasp ``pose`` approaches the cube ``offset_m`` metres
     to its side (+ = the robot's left) and drags it; returns the cube's planar displacement (m).
 
-    The stage is fresh and unrendered (about 0.15 s); the cube's home comes from ``seed`` as in a recorded
-    trial with that seed, the tracker noise of the approach from the same generator, so the same arguments
-    give the same displacement. Raises UnknownToolPose for an unknown tool or pose and InputError for an
-    offset beyond ±10 cm.
+    The stage is fresh and unrendered (about 0.15 s) and the rig is ``config``'s (pull speed, grasp turn,
+    tracker noise); the cube's home and the hand-over's grasp turn come from ``seed`` as in a trial recorded
+    with that seed and config, the tracker noise of the approach from the same generator, so the same
+    arguments give the same displacement. Raises UnknownToolPose for an unknown tool or pose and InputError
+    for an offset beyond ±10 cm.
     """
     if not -0.10 <= offset_m <= 0.10:
         raise InputError(f"the approach offset must be between -0.10 and 0.10 m, got {offset_m}")
     tools.grasp_yaw(pose)
-    trial = Trial(replace(DEFAULT, pull_speed=pull_speed).validate(), tool, pose, seed, render=False)
+    trial = Trial(config.validate(), tool, pose, seed, render=False)
     observer = Unobserved()
     trial.settle(observer)
     return trial.pull(0, float(offset_m), observer)

@@ -70,3 +70,12 @@ def test_no_verb_is_usage_error() -> None:
 
 def test_missing_path_is_one_line(tmp_path: Path) -> None:
     _assert_one_line_error(run_afford("info", str(tmp_path / "absent.mcap")), 2, "absent.mcap")
+
+
+@pytest.mark.parametrize(("protocol", "k", "fragment"), [
+    ("ridge2009", "3", "ridge2009 does not discover its categories; --categories is for mar2015"),
+    ("mar2015", "1", "--categories must be at least 2, got 1"),
+])
+def test_learn_categories_is_checked_before_any_work(tmp_path: Path, protocol: str, k: str, fragment: str) -> None:
+    _assert_one_line_error(run_afford("learn", protocol, "--categories", k, "--out", str(tmp_path)), 2, fragment)
+    assert not any(tmp_path.iterdir())

@@ -20,7 +20,9 @@ from converters import mar2015 as converter
 from learners import mar2015 as learner
 from recorder import mar2015 as recorder
 
-OPTIONS: dict[str, Any] = {"quick": True, "tools": "hook,stick", "poses": "left,right", "trials_per_pose": 3}
+OPTIONS: dict[str, Any] = {"quick": True, "tools": "hook,stick", "poses": "left,right", "trials_per_pose": 3,
+                           "grasp_turn": 15.0}
+"""A small session whose rig differs from the default in a noise the online trials must repeat."""
 SEED = 3
 TOOL_POSES = ["hook/left", "hook/right", "stick/left", "stick/right"]
 
@@ -47,6 +49,10 @@ def session(work: Path) -> Path:
 def dataset(work: Path, session: Path) -> Path:
     converter.convert([session], work / "mar2015.parquet")
     return pipeline.publish(work / "mar2015.parquet", "mar2015", "v1", datasets_root=work / "datasets")
+
+
+RIG_KEYS = ("resolution", "pull_speed", "grasp_turn_deg", "tracker_noise")
+"""What of the dataset's recorder config the online trials repeat."""
 
 
 @pytest.fixture(scope="module")
@@ -96,10 +102,13 @@ def test_the_model_acts_with_the_categories_learn_reports(online: dict[str, Any]
     assert online["online"]["prototypes_m"] == results["categories"]["prototypes_m"]
 
 
-def test_the_measured_displacement_is_the_simulators_pull(online: dict[str, Any]) -> None:
+def test_the_measured_displacement_is_the_simulators_pull_on_the_datasets_rig(online: dict[str, Any],
+                                                                             rig: dict[str, Any]) -> None:
+    config = recorder.Config.from_json(rig)
+    assert config.grasp_turn_deg == 15.0
     for trial in online["online"]["trials"][:2]:
         tool, pose = trial["tool_pose"].split("/")
-        assert recorder.perform_pull(tool, pose, trial["offset_m"], trial["seed"]) == trial["measured_m"]
+        assert recorder.perform_pull(tool, pose, trial["offset_m"], trial["seed"], config=config) == trial["measured_m"]
 
 
 def test_the_new_trials_are_recorded_afresh_on_the_datasets_rig(online: dict[str, Any], work: Path, dataset: Path,
@@ -109,9 +118,10 @@ def test_the_new_trials_are_recorded_afresh_on_the_datasets_rig(online: dict[str
     for tool_pose, seed in online["online"]["session_seeds"].items():
         state = json.loads((work / "online" / "recordings" / tool_pose.replace("/", "-") / "session.json").read_text())
         assert state["seed"] == seed != SEED
-        assert (state["config"]["resolution"], state["config"]["pull_speed"]) == (rig["resolution"], rig["pull_speed"])
+        for key in RIG_KEYS:
+            assert state["config"][key] == rig[key], key
         assert [state["config"]["tools"], state["config"]["poses"]] == [[part] for part in tool_pose.split("/")]
-    assert online["online"]["rig"] == {"resolution": rig["resolution"], "pull_speed": rig["pull_speed"]}
+    assert online["online"]["rig"] == {key: rig[key] for key in RIG_KEYS}
 
 
 def test_rerunning_gives_the_same_results(online: dict[str, Any], work: Path, dataset: Path,

@@ -164,6 +164,24 @@ def test_learn_on_a_table(tmp_path: Path, table: Path, fixed_git: None) -> None:
         assert f"figures/{name}" in report
 
 
+def test_learn_with_a_fixed_number_of_categories(tmp_path: Path, table: Path, fixed_git: None,
+                                                  small_budget: None) -> None:
+    results = mar2015.learn(tmp_path / "fixed", table=table, quick=True, seed=3, categories=2)
+    categories = results["categories"]
+    assert categories["k_best"] == results["metrics"]["k_best"]["mean"] == 3  # discovery still runs
+    assert categories["k"] == 2 and categories["k_source"] == "fixed"
+    assert len(categories["prototypes_m"]) == 2 and sum(categories["sizes"]) == 48
+    assert np.array(results["confusion"]["leave_one_out"]).shape == (2, 2)
+    discovered = mar2015.learn(tmp_path / "discovered", table=table, quick=True, seed=3)
+    assert discovered["categories"]["k"] == 3 and discovered["categories"]["k_source"] == "discovered"
+    assert "the experiment uses K = 2 (fixed" in (tmp_path / "fixed" / "results.md").read_text()
+    model = mar2015.fit_final_model(table=table, quick=True, seed=3, categories=2)
+    assert np.allclose(model.prototypes_, categories["prototypes_m"])
+    for bad in (1, 48, 2.5):
+        with pytest.raises(ValueError, match="categories must be an integer from 2 to 47"):
+            mar2015.learn(tmp_path / "bad", table=table, quick=True, categories=bad)
+
+
 def test_same_seed_same_bytes(tmp_path: Path, table: Path, fixed_git: None, small_budget: None) -> None:
     mar2015.learn(tmp_path / "a", table=table, quick=True, seed=1)
     mar2015.learn(tmp_path / "b", table=table, quick=True, seed=1)

@@ -3,6 +3,8 @@ the hand pushing it through contact, and the closed-loop pull's contract."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -76,6 +78,33 @@ def test_the_tooltip_sits_where_the_hand_knows_it_in_every_pose() -> None:
     assert np.allclose(tip_in_hand.p, tools.TOOLTIP_IN_HAND, atol=1e-6)
     target = np.array([0.2, -0.1, 0.9])
     assert np.allclose(hand.tooltip_pose(hand.hand_for_tooltip(target)).p, target, atol=1e-6)
+
+
+def test_a_grasp_turn_turns_the_tool_about_its_handle_and_leaves_the_tooltip() -> None:
+    turned = replace(mar2015.DEFAULT, grasp_turn_deg=10.0)
+    angles = []
+    for seed in range(6):
+        trial = mar2015.Trial(turned, "hook", "front", seed=seed, render=False)
+        grasp = trial.hand.grasp
+        assert np.allclose(grasp.p, tools.TOOLTIP_IN_HAND, atol=1e-9)
+        yaw = 2.0 * np.degrees(np.arctan2(grasp.q[3], grasp.q[0]))  # the grasp is a pure turn about z
+        assert yaw == pytest.approx(trial.grasp_turn_deg, abs=1e-4)  # SAPIEN poses are float32
+        assert trial.parameters()["grasp_turn_deg"] == pytest.approx(trial.grasp_turn_deg, abs=1e-6)
+        angles.append(trial.grasp_turn_deg)
+    assert 2.0 < np.std(angles) < 25.0 and len(set(angles)) == 6
+    assert mar2015.Trial(turned, "hook", "front", seed=4, render=False).grasp_turn_deg == angles[4]
+    exact = replace(mar2015.DEFAULT, grasp_turn_deg=0.0)
+    assert mar2015.Trial(exact, "hook", "front", seed=4, render=False).grasp_turn_deg == 0.0
+
+
+def test_the_closed_loop_pull_uses_the_rig_it_is_given() -> None:
+    # A front hook that the hand-over turned right by more than 20° reaches over 2.7 cm sideways with its 8 cm
+    # prong: it drags the cube from 3 cm to its left (the cube slides along the slanted prong and off it part
+    # of the way), where the exact grasp's handle misses it.
+    exact, turned = (replace(mar2015.DEFAULT, grasp_turn_deg=sigma) for sigma in (0.0, 20.0))
+    seed = next(s for s in range(50) if mar2015.Trial(turned, "hook", "front", s, render=False).grasp_turn_deg < -20)
+    assert mar2015.perform_pull("hook", "front", 0.03, seed, config=exact) < 0.01
+    assert mar2015.perform_pull("hook", "front", 0.03, seed, config=turned) > 0.03
 
 
 def test_every_tool_has_a_handle_and_a_description() -> None:

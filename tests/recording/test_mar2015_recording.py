@@ -138,6 +138,8 @@ def test_the_cube_is_dragged_not_teleported_and_put_back(trials: list[dict]) -> 
     ({"trials_per_pose": 0}, InputError, "--trials-per-pose must be at least 1"),
     ({"resolution": "big"}, InputError, "--resolution must look like 640x480"),
     ({"pull_speed": 3.0}, InputError, "--pull-speed must be between"),
+    ({"grasp_turn": 50.0}, InputError, "--grasp-turn must be between 0 and 45 degrees, got 50.0"),
+    ({"tracker_noise": -0.01}, InputError, "--tracker-noise must be between 0 and 0.03 m, got -0.01"),
 ])
 def test_bad_options_are_one_clear_error(tmp_path: Path, options: dict, error: type, message: str) -> None:
     with pytest.raises(error, match=message) as raised:

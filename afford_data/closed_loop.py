@@ -53,12 +53,14 @@ def session_seed(seed: int, tool_pose: str) -> int:
 
 def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | None = None, seed: int = 0,
                           quick: bool = False, rig: Mapping[str, Any] | None = None, workers: int = 1,
-                          executor: str = "local", address: str | None = None) -> dict[str, Any]:
+                          executor: str = "local", address: str | None = None,
+                          categories: int | None = None) -> dict[str, Any]:
     """The online experiment on the published mar2015 ``dataset``; recordings and table under ``out``.
 
     ``trials_per_pose`` defaults to 6 (the paper's), 2 with ``quick`` (which also selects the quick model
     budget and, without ``rig``, the quick rig). ``rig`` is the recorder config the dataset was recorded with
-    (a ``session.json``'s ``config``): its image size, pull speed and noises are used again. Returns
+    (a ``session.json``'s ``config``): its image size, pull speed and noises are used again. ``categories``
+    fixes the model's number of categories as ``learn``'s option does. Returns
     ``{"metrics": {name: {"mean", "std", "paper", "folds"}}, "online": {...}}`` (JSON-able; the same inputs
     and seed give the same result); trials whose tool view does not convert are listed under ``failures``.
     """
@@ -71,7 +73,7 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
     if n_trials < 1:
         raise InputError(f"trials per tool-pose must be at least 1, got {n_trials}")
     dataset, out = Path(dataset), Path(out)
-    model = learner.fit_final_model(dataset=dataset, quick=quick, seed=seed)
+    model = learner.fit_final_model(dataset=dataset, quick=quick, seed=seed, categories=categories)
     tool_poses = _tool_poses(read_table(dataset / "features.parquet"))
     rig_options = {} if rig is None else _rig_options(recorder, rig)
     config = recorder.make_config(quick=quick, trials_per_pose=n_trials, **rig_options)

@@ -149,3 +149,10 @@ def test_the_results_merge_into_the_learn_report(online: dict[str, Any], dataset
 def test_no_trials_is_one_clear_error(dataset: Path, tmp_path: Path) -> None:
     with pytest.raises(InputError, match="at least 1"):
         closed_loop.run_online_experiment(dataset, tmp_path, trials_per_pose=0, quick=True)
+
+
+def test_the_model_acts_with_a_fixed_number_of_categories(dataset: Path, rig: dict[str, Any], tmp_path: Path) -> None:
+    online = closed_loop.run_online_experiment(dataset, tmp_path, trials_per_pose=1, seed=SEED, quick=True, rig=rig,
+                                               categories=2)
+    assert online["online"]["k_best"] == len(online["online"]["prototypes_m"]) == 2
+    assert {t["category"] for t in online["online"]["trials"]} <= {0, 1}

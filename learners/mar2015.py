@@ -286,12 +286,12 @@ def _categories(Y: np.ndarray, groups: np.ndarray, budget: dict[str, int], strea
                 categories: int | None) -> tuple[CategoryDiscovery, np.ndarray]:
     """The discovery on all affordance vectors and the prototypes the experiment uses: the discovered ones,
     or, with ``categories``, the lowest-inertia k-means of that many clusters (seeded from the same stream)."""
+    if categories is not None and (not isinstance(categories, numbers.Integral) or not 2 <= categories < len(Y)):
+        raise ValueError(f"categories must be an integer from 2 to {len(Y) - 1}, got {categories!r}")
     random_state = int(stream.generate_state(1)[0])
     discovery = _discover(Y, groups, budget, random_state)
     if categories is None:
         return discovery, discovery.cluster_centers_
-    if not isinstance(categories, numbers.Integral) or not 2 <= categories < len(Y):
-        raise ValueError(f"categories must be an integer from 2 to {len(Y) - 1}, got {categories!r}")
     runs = batched_kmeans(Y, int(categories), budget["n_init"], random_state=random_state)
     return discovery, runs.centers[np.argmin(runs.inertia)]
 

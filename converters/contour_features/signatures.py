@@ -5,9 +5,9 @@ projection onto dilated, shifted Daubechies scaling functions (the iCub "wavelet
 from __future__ import annotations
 
 from functools import cache
-from math import comb
 
 import numpy as np
+import pywt
 
 
 def angle_signature(points: np.ndarray, *, ref_angle: float = 0.0, window: int = 2,
@@ -68,34 +68,13 @@ def fourier_ccs(signal: np.ndarray, count: int = 15) -> np.ndarray:
 
 
 @cache
-def daubechies_lowpass(vanishing_moments: int) -> np.ndarray:
-    """The minimum-phase Daubechies reconstruction low-pass filter (2·N taps, sum √2), by spectral
-    factorisation of |H|² = cos^{2N}(ω/2) · Σ_k C(N−1+k, k) sin^{2k}(ω/2)."""
-    n = vanishing_moments
-    if n < 1:
-        raise ValueError(f"vanishing_moments must be ≥ 1, got {n}")
-    y_roots = np.roots([comb(n - 1 + k, k) for k in reversed(range(n))]) if n > 1 else np.array([])
-    # y = (2 − z − 1/z)/4 ⇔ z² − 2(1 − 2y)z + 1 = 0; keep the root inside the unit circle.
-    z_roots = [min(np.roots([1.0, -2.0 * (1.0 - 2.0 * y), 1.0]), key=abs) for y in y_roots]
-    h = np.poly(np.concatenate([-np.ones(n), z_roots])).real
-    return h * (np.sqrt(2.0) / h.sum())
-
-
-@cache
 def scaling_function_table(vanishing_moments: int = 4, levels: int = 3) -> np.ndarray:
-    """φ of the db-N wavelet sampled at steps of 2^-levels on [0, 2N − 1], by the cascade algorithm
-    (``levels`` rounds of zero-insertion upsampling and convolution with the low-pass filter, from [1])."""
-    h = daubechies_lowpass(vanishing_moments)
-    phi = np.array([1.0])
-    for _ in range(levels):
-        up = np.zeros(2 * len(phi) - 1)
-        up[::2] = phi
-        phi = np.convolve(up, h)
-    phi *= 2.0 ** (levels / 2)
-    size = (len(h) - 1) * 2**levels + 1
-    table = np.zeros(size)
-    table[1:1 + len(phi)] = phi[: size - 1]
-    return table
+    """φ of the db-N wavelet sampled at steps of 2^-levels on [0, 2N − 1], by PyWavelets' cascade algorithm
+    (``levels`` rounds from the minimum-phase Daubechies low-pass filter)."""
+    if vanishing_moments < 1:
+        raise ValueError(f"vanishing_moments must be ≥ 1, got {vanishing_moments}")
+    phi, _, _ = pywt.Wavelet(f"db{vanishing_moments}").wavefun(level=levels)
+    return np.asarray(phi, dtype=np.float64)
 
 
 def wavelet_encode(signal: np.ndarray, count: int = 15, *, resolution: int = 28,

@@ -22,7 +22,6 @@ from converters.contour_features.signatures import (
     angle_histogram,
     angle_signature,
     bending_energy,
-    daubechies_lowpass,
     fourier_ccs,
     resample_closed,
     scaling_function_table,
@@ -294,11 +293,6 @@ def test_fourier_ccs_is_opencv_dft_packing() -> None:
     np.testing.assert_allclose(ours[2::2], spectrum[1:8].imag, atol=1e-9)
     with pytest.raises(ValueError, match="fewer than 15"):
         fourier_ccs(signal[:10])
-
-
-@pytest.mark.parametrize("moments", range(1, 7))
-def test_daubechies_filters_match_pywavelets(moments: int) -> None:
-    np.testing.assert_allclose(daubechies_lowpass(moments), pywt.Wavelet(f"db{moments}").rec_lo, atol=1e-10)
 
 
 def test_scaling_function_table_is_pywavelets_db4_at_level_3() -> None:

@@ -83,9 +83,9 @@ RIDGE2009 = TableSchema(
         "effect_color_edge_product": "product of the two appearance differences",
     },
     units={
-        "object_curvature_1": "1/m", "object_curvature_2": "1/m", "object_area": "px",
-        "object_convex_area": "px", "object_eccentricity": "1", "object_equivalent_diameter": "px",
-        "object_euler_number": "1", "object_extent": "1", "object_filled_area": "px",
+        "object_curvature_1": "1/m", "object_curvature_2": "1/m", "object_area": "px²",
+        "object_convex_area": "px²", "object_eccentricity": "1", "object_equivalent_diameter": "px",
+        "object_euler_number": "1", "object_extent": "1", "object_filled_area": "px²",
         "object_major_axis_length": "px", "object_minor_axis_length": "px", "object_solidity": "1",
         "effect_distance_x": "m", "effect_distance_y": "m", "effect_distance": "m",
         "effect_mean_velocity_x": "m/s", "effect_mean_velocity_y": "m/s",

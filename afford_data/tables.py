@@ -20,6 +20,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from afford_data import columns
 from afford_data.errors import InputError, ValidationFailed
 from afford_data.provenance import sha256_bytes, write_atomic
 from afford_data.schemas import IDENTITY_COLUMNS, TableSchema
@@ -149,7 +150,7 @@ def write_table(
     Columns are stored in declared order (identity, factors, labels, views) and rows sorted by sample_id.
     Values are cast to the declared types; ValidationFailed names missing, extra or uncastable columns.
     """
-    table = _conform(rows, schema)
+    table = columns.annotate(_conform(rows, schema), schema)  # unit and description in each field
     meta = _metadata(schema, provenance, extra_metadata or {})
     table = table.replace_schema_metadata({METADATA_KEY: meta})
     sink = pa.BufferOutputStream()

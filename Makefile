@@ -10,6 +10,7 @@ DEMO_OUT ?= out/demo
 
 setup: $(STAMP)
 	@bash scripts/install-system.sh
+	@echo "afford-data is installed in $(VENV): run \`source $(VENV)/bin/activate\` (or call $(VENV)/bin/afford) to use afford"
 
 # The venv is rebuilt only when the package's dependencies change.
 $(STAMP): pyproject.toml scripts/install-system.sh scripts/fix-cv2.sh
@@ -24,6 +25,9 @@ $(STAMP): pyproject.toml scripts/install-system.sh scripts/fix-cv2.sh
 test: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/pytest
+
+lint: setup
+	$(VENV)/bin/ruff check .
 
 test-slow: setup
 	$(VENV)/bin/pytest -m slow

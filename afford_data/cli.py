@@ -99,7 +99,9 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     publish.add_argument("table", type=Path, metavar="TABLE")
     publish.add_argument("--protocol", required=True)
     publish.add_argument("--version", required=True, dest="dataset_version", metavar="V")
-    publish.add_argument("--datasets", type=Path, help="datasets root (default: the repository's datasets/)")
+    publish.add_argument("--datasets", "--root", type=Path, dest="datasets", metavar="DIR",
+                         help="datasets root to publish into (default: out/datasets under the current directory; "
+                              "the repository's datasets/ only when named)")
     publish.add_argument("--command", action="append", dest="commands", metavar="CMD",
                          help="a command that produced the table, for the data card (repeatable, in order)")
     publish.set_defaults(handler=_publish)
@@ -191,10 +193,13 @@ def _convert(args: argparse.Namespace) -> int:
 
 def _publish(args: argparse.Namespace) -> int:
     from afford_data import pipeline
+    from afford_data.datasets import PUBLISH_ROOT
 
-    directory = pipeline.publish(args.table, args.protocol, args.dataset_version, datasets_root=args.datasets,
+    root = args.datasets or PUBLISH_ROOT
+    existed = (root / args.protocol / args.dataset_version).exists()
+    directory = pipeline.publish(args.table, args.protocol, args.dataset_version, datasets_root=root,
                                  commands=args.commands)
-    print(f"published {directory}")
+    print(f"already published (same table and splits): {directory}" if existed else f"published {directory}")
     return 0
 
 

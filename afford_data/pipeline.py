@@ -53,7 +53,7 @@ def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Pat
     if not commands or not commands[-1].startswith("afford publish"):
         commands.append(f"afford publish {table_path} --protocol {protocol} --version {version}")
     card = {"commands": commands}
-    return datasets.publish(table_path, protocol, version, datasets_root or datasets.default_root(), splits, card)
+    return datasets.publish(table_path, protocol, version, datasets_root or datasets.PUBLISH_ROOT, splits, card)
 
 
 def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path | None = None,
@@ -170,7 +170,7 @@ def doctor(path: Path) -> list[Check]:
     if kind == "session":
         return _check_session(path)
     if kind == "dataset":
-        checks = table_checks.check_table(path / DATASET_TABLE)
+        checks = [*table_checks.check_table(path / DATASET_TABLE), *datasets.check_published(path)]
         for split in sorted((path / "splits").glob("*.json")):
             checks += table_checks.check_split(split, path / DATASET_TABLE)
         return checks

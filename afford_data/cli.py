@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from afford_data import __version__, registry
-from afford_data.errors import AffordError, ProtocolUnavailable
+from afford_data.errors import AffordError, InputError, ProtocolUnavailable
 
 PROG = "afford"
 
@@ -85,10 +85,12 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
 
     convert = verbs.add_parser("convert", help="convert recordings or bags to a Parquet feature table",
                                description=_available_text("converters"))
-    convert.add_argument("inputs", nargs="+", type=Path, metavar="INPUT",
+    convert.add_argument("inputs", nargs="*", type=Path, metavar="INPUT",
                          help="session directories, trial MCAP files or ROS 1 / ROS 2 bags")
     convert.add_argument("--protocol", required=True)
-    convert.add_argument("--out", type=Path, required=True, help="output table (.parquet)")
+    convert.add_argument("--out", type=Path, help="output table (.parquet); required with INPUT")
+    convert.add_argument("--list-topics", action="store_true",
+                         help="print the topics the protocol reads (with types) and its simulator-only ones")
     convert.add_argument("--topic-map", type=Path, help="YAML file renaming a bag's topics onto the contract")
     convert.add_argument("--allow-failures", action="store_true",
                          help="exit 0 even if some trials could not be converted")
@@ -130,6 +132,7 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     info = verbs.add_parser("info", help="describe a recording, session, bag, table, split or dataset")
     info.add_argument("path", type=Path, metavar="PATH")
     info.add_argument("--json", action="store_true", help="machine-readable output")
+    info.add_argument("--topic-map", type=Path, metavar="MAP", help="preview a bag's topics read through MAP")
     info.set_defaults(handler=_info)
 
     doctor = verbs.add_parser("doctor", help="validate a recording, bag, table, split or dataset")
@@ -184,6 +187,13 @@ def _record(args: argparse.Namespace) -> int:
 
 
 def _convert(args: argparse.Namespace) -> int:
+    if args.list_topics:
+        from afford_data.topicmap import contract_text
+
+        print(contract_text(args.protocol))
+        return 0
+    if missing := [name for name, given in (("INPUT", args.inputs), ("--out", args.out)) if not given]:
+        raise InputError(f"convert: the following arguments are required: {', '.join(missing)}")
     module = registry.module(args.protocol, "converters")
     summary = module.convert(args.inputs, args.out, topic_map=args.topic_map, workers=args.workers,
                              executor=args.executor, address=args.address, allow_failures=args.allow_failures)
@@ -227,6 +237,10 @@ def _info(args: argparse.Namespace) -> int:
     from afford_data import pipeline
 
     description = pipeline.describe(args.path)
+    if args.topic_map is not None:
+        from afford_data.topicmap import preview
+
+        description["topic_map"] = preview(args.path, args.topic_map)
     print(json.dumps(description, indent=2, default=str) if args.json else _format_description(description))
     if description.get("complete") is False:
         _fail(f"{args.path}: damaged; what was readable is described above (`afford recover` salvages it)")

@@ -114,7 +114,7 @@ class Bag(ABC):
         if typename is not None and typename not in IMAGE_TYPES:
             raise InputError(f"{self.path}: {topic} carries {typename}, not an image")
         for _, log_time, message in self.messages([topic], start_ns, end_ns):
-            yield log_time, _pixels(message, topic, log_time)
+            yield log_time, image_pixels(message, topic, log_time)
 
     @abstractmethod
     def _messages(self, raw_topics: list[str], start_ns: int | None,
@@ -544,7 +544,9 @@ def _same_definition(theirs: Typestore, ours: Typestore, typename: str) -> bool:
 # --- images ----------------------------------------------------------------------------------------
 
 
-def _pixels(message: Any, topic: str, log_time: int) -> np.ndarray:
+def image_pixels(message: Any, topic: str = "", log_time: int = 0) -> np.ndarray:
+    """The pixels of an ``Image`` or ``CompressedImage`` message (see :meth:`Bag.images`); ``topic`` and
+    ``log_time`` name the message in the InputError raised when it does not decode."""
     try:
         if message.__msgtype__ == "sensor_msgs/msg/Image":
             return messages.array_from_image(message)

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from afford_data import messages
-from afford_data.reader import Bag
+from afford_data.reader import Bag, image_pixels
 from afford_data.schemas import MAR2015
 from converters import pipeline
 from converters.contour_features import (
@@ -50,7 +50,15 @@ IMAGE = "/camera/left/image_raw"
 INFO = "/camera/left/camera_info"
 HAND = "/hand/pose"
 TOOLTIP = "/tool/tooltip"
-REQUIRED_TOPICS = (TRIAL, TF_STATIC, TF, IMAGE, INFO, HAND, TOOLTIP)
+TFS, POSE = ("tf2_msgs/msg/TFMessage",), ("geometry_msgs/msg/PoseStamped",)
+TOPICS = {TRIAL: ("afford_msgs/msg/TrialEvent",), TF_STATIC: TFS, TF: TFS,
+          IMAGE: ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage"), INFO: ("sensor_msgs/msg/CameraInfo",),
+          HAND: POSE, TOOLTIP: POSE}
+"""The topics read and the message types each may carry (the first is the recorder's)."""
+REQUIRED_TOPICS = tuple(TOPICS)
+GROUNDTRUTH_TOPICS = {"/groundtruth/cube": "afford_msgs/msg/ObjectState",
+                      "/groundtruth/camera/left/mask": "sensor_msgs/msg/Image"}
+"""Simulator truth the recorder writes beside them, for the tests; never read here."""
 TABLE_FRAME = "table"
 DEFAULT_FRAME = "camera_left_optical"
 """The eye's optical frame, assumed when an image's header names none."""
@@ -145,7 +153,7 @@ def analyse_trial(bag: Bag, window: pipeline.TrialWindow, params: Params = PARAM
         elif topic == TF:
             frames.add(log_time, message)
         elif topic == IMAGE:
-            captures.append(Capture(log_time, messages.array_from_image(message),
+            captures.append(Capture(log_time, image_pixels(message, topic, log_time),
                                     message.header.frame_id.lstrip("/") or DEFAULT_FRAME))
         elif topic == INFO:
             info = info or message
@@ -180,7 +188,7 @@ def analyse_trial(bag: Bag, window: pipeline.TrialWindow, params: Params = PARAM
 
 CONVERTER = pipeline.Converter(
     protocol=PROTOCOL, schema=MAR2015, version=VERSION, params=PARAMS.as_dict(),
-    required_topics=REQUIRED_TOPICS, convert_trial=convert_trial,
+    required_topics=REQUIRED_TOPICS, convert_trial=convert_trial, topic_types=TOPICS,
 )
 
 

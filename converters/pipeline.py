@@ -21,7 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,7 +34,7 @@ from afford_data.executors import make_executor
 from afford_data.reader import Bag, open_bag
 from afford_data.schemas import TableSchema
 from afford_data.tables import write_table
-from afford_data.topicmap import load_topic_map
+from afford_data.topicmap import load_topic_map, type_errors
 
 TRIAL_TOPIC = "/afford/trial"
 BAG_SUFFIXES = (".mcap", ".bag", ".db3")
@@ -79,6 +79,8 @@ class Converter:
     params: dict[str, Any]
     required_topics: tuple[str, ...]
     convert_trial: Callable[[Bag, TrialWindow], dict[str, Any]]
+    topic_types: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """The message types each topic read may carry (``{topic: types}``); topics left out are not checked."""
 
     def fingerprint(self) -> str:
         """sha256 of the protocol, converter version and parameters."""
@@ -383,6 +385,8 @@ def _convert_task(task: _Task) -> _Converted:
                     raise TrialError(f"missing required topic{'s' * (len(missing) > 1)} {', '.join(missing)} "
                                      f"(has {', '.join(sorted(bag.topics)) or 'none'}; map other names with "
                                      "--topic-map)")
+                if wrong := type_errors(bag.topics, converter.topic_types):
+                    raise TrialError(f"{'; '.join(wrong)} (check the types of the topics --topic-map renames)")
                 return _Converted(converter.convert_trial(bag, task.window), damage=_damage(bag))
             except (TrialError, InputError) as error:
                 return _Converted(None, str(error), damage=_damage(bag))

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from afford_data import messages
-from afford_data.reader import Bag
+from afford_data.reader import Bag, image_pixels
 from afford_data.schemas import RIDGE2009
 from converters import pipeline
 from converters.perception.geometry import FrameError, TransformTree, apply
@@ -43,7 +43,15 @@ STEREO_DEPTH = "/stereo/depth/image_raw"
 STEREO_INFO = "/stereo/left/camera_info"
 VIDEO = "/camera/color/image_raw"
 VIDEO_INFO = "/camera/color/camera_info"
-REQUIRED_TOPICS = (TRIAL, TF_STATIC, STEREO_IMAGE, STEREO_DEPTH, STEREO_INFO, VIDEO, VIDEO_INFO)
+IMAGE, CAMERA_INFO = "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
+COMPRESSED = "sensor_msgs/msg/CompressedImage"
+TOPICS = {TRIAL: ("afford_msgs/msg/TrialEvent",), TF_STATIC: ("tf2_msgs/msg/TFMessage",), STEREO_IMAGE: (IMAGE,),
+          STEREO_DEPTH: (IMAGE,), STEREO_INFO: (CAMERA_INFO,), VIDEO: (IMAGE, COMPRESSED), VIDEO_INFO: (CAMERA_INFO,)}
+"""The topics read and the message types each may carry (the first is the recorder's)."""
+REQUIRED_TOPICS = tuple(TOPICS)
+GROUNDTRUTH_TOPICS = {"/groundtruth/objects": "afford_msgs/msg/ObjectState", "/groundtruth/stereo/mask": IMAGE,
+                      "/groundtruth/camera/color/mask": IMAGE, "/groundtruth/stereo/depth": IMAGE}
+"""Simulator truth the recorder writes beside them, for the tests; never read here."""
 TABLE_FRAME = "table"
 # Frames assumed when an image's header names none (the contract's names).
 DEFAULT_FRAMES = {STEREO_IMAGE: "stereo_optical", VIDEO: "camera_color_optical"}
@@ -137,7 +145,7 @@ def analyse_trial(bag: Bag, window: pipeline.TrialWindow, params: Params = PARAM
         elif trial.segmentation is not None:
             trial.video = trial.video or VideoAnalysis(trial.segmentation, params.video, seed=_seed(trial))
             trial.video_frame = trial.video_frame or message.header.frame_id or DEFAULT_FRAMES[VIDEO]
-            trial.video.add(log_time, messages.array_from_image(message))
+            trial.video.add(log_time, image_pixels(message, topic, log_time))
         if trial.video is not None and trial.video.camera is None and trial.video_info is not None:
             trial.video.camera = _camera(tree, trial)
     return _analysis(trial)
@@ -145,7 +153,7 @@ def analyse_trial(bag: Bag, window: pipeline.TrialWindow, params: Params = PARAM
 
 CONVERTER = pipeline.Converter(
     protocol=PROTOCOL, schema=RIDGE2009, version=VERSION, params=PARAMS.as_dict(),
-    required_topics=REQUIRED_TOPICS, convert_trial=convert_trial,
+    required_topics=REQUIRED_TOPICS, convert_trial=convert_trial, topic_types=TOPICS,
 )
 
 

@@ -138,7 +138,7 @@ def test_topic_map_renames(tmp_path: Path, items: list) -> None:
 @pytest.mark.parametrize(("text", "match"), [
     ("topics: [a, b]", "must be a mapping"),
     ("topics:\n  /a:\n", "no target for /a"),
-    ("topics:\n  /a: b\n", "absolute"),
+    ("topics:\n  /a: ~b\n", "private name"),
     ("topics:\n  /a: /c\n  /b: /c\n", "several topics map onto /c"),
     ("topics: {}\nextra: 1\n", "unknown keys extra"),
     ("version: 2\ntopics: {}\n", "version 2"),

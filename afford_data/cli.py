@@ -32,9 +32,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except AffordError as error:
         _fail(str(error))
         return error.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (afford_data.interrupts.Terminated)
         _fail("interrupted; finished work was kept")
-        return 130
+        return getattr(error, "exit_code", 130)
     except (OSError, MemoryError) as error:
         _fail(_describe_os_error(error))
         return 2
@@ -94,6 +94,8 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     convert.add_argument("--topic-map", type=Path, help="YAML file renaming a bag's topics onto the contract")
     convert.add_argument("--allow-failures", action="store_true",
                          help="exit 0 even if some trials could not be converted")
+    convert.add_argument("--force", action="store_true",
+                         help="replace an existing table made from other inputs (a rerun on the same ones resumes)")
     _add_execution_options(convert)
     convert.set_defaults(handler=_convert)
 
@@ -196,7 +198,8 @@ def _convert(args: argparse.Namespace) -> int:
         raise InputError(f"convert: the following arguments are required: {', '.join(missing)}")
     module = registry.module(args.protocol, "converters")
     summary = module.convert(args.inputs, args.out, topic_map=args.topic_map, workers=args.workers,
-                             executor=args.executor, address=args.address, allow_failures=args.allow_failures)
+                             executor=args.executor, address=args.address, allow_failures=args.allow_failures,
+                             force=args.force)
     print(summary)
     return summary.exit_code
 

@@ -2,9 +2,10 @@
 
 A failing task is reported in its Outcome (``"ExcType: message"``, one line) and never stops the run.
 ``local`` with one worker runs in-process; with more, a process pool whose workers are spawned, never
-forked (SAPIEN and Vulkan are not fork-safe). ``ray`` runs tasks on a Ray cluster, or on a local Ray
-instance it starts and stops itself. Interrupting the iteration (KeyboardInterrupt, or leaving the loop
-early) cancels the tasks not yet finished.
+forked (SAPIEN and Vulkan are not fork-safe), and end with their parent however it ends (on Linux).
+``ray`` runs tasks on a Ray cluster, or on a local Ray instance it starts and stops itself. Interrupting
+the iteration (KeyboardInterrupt, or leaving the loop early) cancels the tasks not yet finished; leaving
+the executor on an exception stops the running ones.
 
 ``native_threads`` caps the thread pools of the native libraries (OpenBLAS under numpy and OpenCV,
 OpenCV's own, and Open3D's oneTBB) in whatever process runs the tasks, for as long as the executor lives:
@@ -16,11 +17,16 @@ or oversubscribing the cores the other workers need) take CPU from the other wor
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import functools
 import multiprocessing
+import os
+import signal
+import sys
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from types import TracebackType
+from types import FrameType, TracebackType
 from typing import Any, Literal
 
 import cv2
@@ -29,6 +35,7 @@ from threadpoolctl import ThreadpoolController
 from afford_data.errors import AffordError
 
 _Result = tuple[Any, str | None]
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
 @dataclass(frozen=True)
@@ -92,6 +99,37 @@ def _thread_pools() -> ThreadpoolController:
 
 _worker_threads: int | None = None
 """The native thread cap this worker process was given (None: not a worker, or no cap)."""
+
+
+def _start_worker(parent: int, threads: int | None) -> None:
+    """A pool worker's start: die with the parent ``parent`` (see :func:`_die_with_parent`), and cap its
+    native threads."""
+    _die_with_parent(parent)
+    _limit_worker(threads)
+
+
+def _die_with_parent(parent: int) -> None:
+    """Make this worker process end when its parent does, however the parent ends.
+
+    On Linux the kernel sends SIGTERM when the parent dies (``prctl(PR_SET_PDEATHSIG)``); a parent already
+    gone by now ends the worker at once. SIGTERM, from there or from the pool, ends the worker for real
+    (a bare ``SystemExit`` would be caught by the pool's task loop, which would wait on for more tasks);
+    handlers installed for a task (a recording's :func:`afford_data.writer.finish_on_signals`) run first.
+    SIGINT is ignored: Ctrl-C reaches the whole process group, and the parent stops its workers itself.
+    """
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    if os.getppid() != parent:
+        os._exit(128 + signal.SIGTERM)
+    signal.signal(signal.SIGTERM, _end_by_signal)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _end_by_signal(signum: int, frame: FrameType | None) -> None:
+    """End the process by ``signum`` with its default disposition (the parent sees a worker killed)."""
+    signal.signal(signum, signal.SIG_DFL)
+    os.kill(os.getpid(), signum)
 
 
 def _limit_worker(threads: int | None) -> None:
@@ -168,8 +206,16 @@ class PoolExecutor(Executor):
     def _ensure_pool(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
             self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                                initializer=_limit_worker, initargs=(self.native_threads,))
+                                                initializer=_start_worker,
+                                                initargs=(os.getpid(), self.native_threads))
         return self._pool
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        if kind is None:
+            self.close()
+        else:  # interrupted, or failing: stop the running tasks instead of waiting for them
+            self._abandon()
 
     def close(self) -> None:
         if self._pool is not None:
@@ -226,11 +272,15 @@ class RayExecutor(Executor):
         self._ray = ray
         self._started = False
         if not ray.is_initialized():
+            sigterm = signal.getsignal(signal.SIGTERM)
             try:
                 ray.init(address=address or None, num_cpus=None if address else workers,
                          include_dashboard=False, log_to_driver=False, logging_level="error")
             except ConnectionError as error:
                 raise AffordError(f"cannot connect to Ray at {address}: {error_line(error)}") from None
+            finally:  # ray.init replaces it with a bare sys.exit; the caller's own handling stays
+                if threading.current_thread() is threading.main_thread():
+                    signal.signal(signal.SIGTERM, sigterm)
             self._started = True
         self.workers = max(1, int(ray.cluster_resources().get("CPU", workers)))
         self.native_threads = native_threads

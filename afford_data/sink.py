@@ -15,10 +15,16 @@ _STOP = object()
 
 
 class FileSink:
-    """A write-only binary file with a running CRC32 and asynchronous fsync."""
+    """A write-only binary file, created exclusively, with a running CRC32 and asynchronous fsync."""
 
     def __init__(self, path: Path, *, fsync: bool = True) -> None:
-        self._file = open(path, "wb")  # noqa: SIM115 (closed by close)
+        # Created exclusively, never truncated: a second writer on the same path fails here instead of
+        # writing into the inode of the first (which may already be renamed to the finished name).
+        try:
+            self._file = open(path, "xb")  # noqa: SIM115 (closed by close)
+        except FileExistsError as error:
+            raise FileExistsError(error.errno, f"{error.strerror} (another writer has it open, or an interrupted "
+                                  "one left it: salvage it with `afford recover` or remove it)", str(path)) from None
         self._fsync = fsync
         self._jobs: queue.SimpleQueue[object] = queue.SimpleQueue()
         self._crc = 0

@@ -14,8 +14,9 @@ import os
 import signal
 import struct
 import threading
+import weakref
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from types import FrameType, TracebackType
 from typing import Any, Literal, Self
@@ -36,6 +37,8 @@ DEFAULT_CHUNK_SIZE = 1024 * 1024  # mcap's default; holds one 640×480 RGB-D pai
 FLUSH_INTERVAL_NS = 1_000_000_000
 LATCHED_TOPICS = frozenset({"/tf_static"})
 _DATA_END_CRC_OFFSET = 9  # opcode and record length precede the data end record's CRC
+_OPEN: weakref.WeakSet[RecordingWriter] = weakref.WeakSet()
+"""The writers of this process not yet finished, for :func:`finish_on_signals` without a writer."""
 
 # rosbag2's YAML for one offered QoS profile (numeric enums as Humble writes them; durations "infinite").
 _QOS_TEMPLATE = """\
@@ -112,6 +115,7 @@ class RecordingWriter:
         self._deferred: Callable[[], None] | None = None
         for name, data in (metadata or {}).items():
             self.add_metadata(name, data)
+        _OPEN.add(self)
 
     # --- context manager ---------------------------------------------------------------------------
 
@@ -218,6 +222,7 @@ class RecordingWriter:
 
     def _finish(self) -> None:
         self._closed = True
+        _OPEN.discard(self)
         try:
             self._mcap.flush()
             data_end, crc = self._sink.tell(), self._sink.crc()
@@ -234,12 +239,14 @@ def _check_metadata(name: str, data: Mapping[str, str]) -> None:
 
 
 @contextmanager
-def finish_on_signals(writer: RecordingWriter,
-                      signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
-    """While active, SIGINT/SIGTERM finish ``writer`` (left as ``.part``) before the process stops.
+def finish_on_signals(writer: RecordingWriter | None = None,
+                      signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM), *,
+                      report: Callable[[Path], None] | None = None) -> Iterator[None]:
+    """While active, SIGINT/SIGTERM finish ``writer`` (None: every writer open in this process), left as
+    ``.part``, before the process stops; ``report`` is then called with each finished part's path.
 
     After finishing, the previous handler runs (SIGINT: ``KeyboardInterrupt``); a default disposition
-    becomes ``SystemExit(128 + signum)``. A signal arriving while the writer is mid-record is handled as
+    becomes ``SystemExit(128 + signum)``. A signal arriving while a writer is mid-record is handled as
     soon as that record is complete. Handlers can only be installed on the main thread; elsewhere this is
     a no-op (the one-second flushes still bound the loss).
     """
@@ -253,9 +260,16 @@ def finish_on_signals(writer: RecordingWriter,
         for sig in active:
             signal.signal(sig, previous[sig])
 
+    def targets() -> list[RecordingWriter]:
+        return [writer] if writer is not None else list(_OPEN)
+
     def stop(signum: int, frame: FrameType | None) -> None:
-        if not writer.closed:
-            writer.abort()
+        for open_writer in targets():
+            if not open_writer.closed:
+                with suppress(OSError):  # e.g. the disk is full: what reached it stays salvageable
+                    open_writer.abort()
+                if report is not None:
+                    report(open_writer.part_path)
         restore()
         handler = previous[signal.Signals(signum)]
         if callable(handler):
@@ -263,8 +277,9 @@ def finish_on_signals(writer: RecordingWriter,
         raise SystemExit(128 + signum)
 
     def on_signal(signum: int, frame: FrameType | None) -> None:
-        if writer._busy:
-            writer._deferred = lambda: stop(signum, frame)
+        busy = [open_writer for open_writer in targets() if open_writer._busy]
+        if busy:
+            busy[0]._deferred = lambda: stop(signum, frame)
         else:
             stop(signum, frame)
 

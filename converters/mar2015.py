@@ -90,15 +90,16 @@ PARAMS = Params()
 
 def convert(inputs: list[Path], out: Path, *, topic_map: Path | None = None, workers: int = 1,
             executor: str = "local", address: str | None = None,
-            allow_failures: bool = False) -> pipeline.ConversionSummary:
+            allow_failures: bool = False, force: bool = False) -> pipeline.ConversionSummary:
     """Convert mar2015 recordings or bags into the feature table ``out``.
 
     Returns a :class:`converters.pipeline.ConversionSummary` whose ``exit_code`` is 1 when a trial failed
     (0 with ``allow_failures``); raises :class:`converters.pipeline.ConversionFailed` (exit 2) when no
-    trial converts, and InputError for unreadable inputs or topic maps.
+    trial converts, and InputError for unreadable inputs or topic maps, or an existing ``out`` made from
+    other inputs (unless ``force``).
     """
     return pipeline.run(CONVERTER, inputs, out, topic_map=topic_map, workers=workers, executor=executor,
-                        address=address, allow_failures=allow_failures)
+                        address=address, allow_failures=allow_failures, force=force)
 
 
 @dataclass(frozen=True)

@@ -31,14 +31,17 @@ from tqdm import tqdm
 from afford_data import provenance
 from afford_data.errors import AffordError, InputError
 from afford_data.executors import make_executor
+from afford_data.interrupts import sigterm_as_interrupt
+from afford_data.locking import exclusive
 from afford_data.reader import Bag, open_bag
 from afford_data.schemas import TableSchema
-from afford_data.tables import write_table
+from afford_data.tables import read_table, write_table
 from afford_data.topicmap import load_topic_map, type_errors
 
 TRIAL_TOPIC = "/afford/trial"
 BAG_SUFFIXES = (".mcap", ".bag", ".db3")
 PART_SUFFIX = ".part"
+LOCK_SUFFIX = ".lock"
 NATIVE_THREADS = 1
 """Threads per native thread pool (BLAS, OpenCV, Open3D) in each conversion task: trials run in parallel
 across workers, and the libraries' own threads only spin on, or oversubscribe the cores for, one trial's small
@@ -173,17 +176,29 @@ class _Task:
 
 def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: Path | None = None,
         workers: int = 1, executor: str = "local", address: str | None = None,
-        allow_failures: bool = False) -> ConversionSummary:
-    """Convert the trials of ``inputs`` into the table ``out`` (see the module docstring)."""
+        allow_failures: bool = False, force: bool = False) -> ConversionSummary:
+    """Convert the trials of ``inputs`` into the table ``out`` (see the module docstring).
+
+    One run at a time converts into ``out`` (it holds ``<table>.lock`` beside it; a second is refused). An
+    existing table at ``out`` made from other inputs (protocol, topic map, or the sources' names and
+    sha256) is refused unless ``force``; a rerun on the same inputs replaces it, converting only what its
+    row cache lacks.
+    """
     started = time.perf_counter()
     out = Path(out)
+    _check_request(out, workers, executor, address)
     map_text = _topic_map_text(topic_map)
     found, failures = discover(inputs)
     map_arg = str(topic_map) if topic_map is not None else None
     collector = _Collector(RowCache(out, converter, map_text), failures)
-    with make_executor(executor, workers=workers, address=address, native_threads=NATIVE_THREADS) as pool:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with sigterm_as_interrupt(), exclusive(out.with_name(out.name + LOCK_SUFFIX), f"table {out}"), \
+            make_executor(executor, workers=workers, address=address, native_threads=NATIVE_THREADS) as pool:
         plans = [outcome.value if outcome.ok else _Plan(found[outcome.index], error=outcome.error)
                  for outcome in pool.imap_unordered(_plan_input, [(s, map_arg) for s in found])]
+        digests = {plan.source.name: plan.digest for plan in plans if plan.error is None}
+        if not force:
+            _refuse_other_table(out, converter.protocol, digests, map_text)
         tasks = [(_Task(converter, source, window, map_arg), key, label)
                  for source, window, key, label in collector.schedule(plans)]
         with tqdm(total=len(tasks), unit="trial", desc=f"convert {converter.protocol}", disable=None) as progress:
@@ -192,19 +207,58 @@ def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: P
                 collector.converted(task.source, key, label,
                                     outcome.value if outcome.ok else _Converted(None, str(outcome.error)))
                 progress.update()
-    summary = collector.summary(out, allow_failures)
-    if not collector.kept:
-        first = summary.failures[0] if summary.failures else Failure("inputs", "no trials found")
-        raise ConversionFailed(f"no trial converted ({len(summary.failures)} failed); "
-                               f"{first.source}: {first.reason}")
-    meta = {"converter": {"protocol": converter.protocol, "version": converter.version, "params": converter.params},
-            "topic_map": map_text or None, "sources": dict(sorted(collector.digests.items()))}
-    write_table([row for _, row in collector.kept.values()], out, converter.schema,
-                provenance=provenance.collect(meta),
-                extra_metadata={"failures": [{"source": f.source, "reason": f.reason} for f in summary.failures],
-                                "damaged": [{"source": d.source, "reason": d.reason} for d in summary.damaged]})
+        summary = collector.summary(out, allow_failures)
+        if not collector.kept:
+            first = summary.failures[0] if summary.failures else Failure("inputs", "no trials found")
+            raise ConversionFailed(f"no trial converted ({len(summary.failures)} failed); "
+                                   f"{first.source}: {first.reason}")
+        meta = {"converter": {"protocol": converter.protocol, "version": converter.version,
+                              "params": converter.params},
+                "topic_map": map_text or None, "sources": dict(sorted(collector.digests.items()))}
+        write_table([row for _, row in collector.kept.values()], out, converter.schema,
+                    provenance=provenance.collect(meta),
+                    extra_metadata={"failures": [{"source": f.source, "reason": f.reason} for f in summary.failures],
+                                    "damaged": [{"source": d.source, "reason": d.reason} for d in summary.damaged]})
     summary.seconds = time.perf_counter() - started
     return summary
+
+
+def _check_request(out: Path, workers: int, executor: str, address: str | None) -> None:
+    """Refuse, before any work, what the run could not do right."""
+    if out.suffix.lower() != ".parquet":
+        raise InputError(f"--out names the Parquet table to write and must end in .parquet, got {out}")
+    if out.is_dir():
+        raise InputError(f"--out {out} is a directory; name the table file to write")
+    if workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    if address is not None and executor != "ray":
+        raise InputError("--address names a Ray cluster; it needs --executor ray")
+
+
+def _refuse_other_table(out: Path, protocol: str, digests: dict[str, str], map_text: str) -> None:
+    """Raise InputError when ``out`` holds something other than a table converted from these inputs."""
+    if not out.exists():
+        return
+    try:
+        meta = read_table(out).schema_meta
+        made = meta["provenance"]
+        theirs = (meta["protocol"], made["topic_map"] or "", made["sources"])
+    except (InputError, KeyError, TypeError):
+        raise InputError(f"{out} exists and is not a table converted by afford; pass --force to replace it, "
+                         "or choose another --out") from None
+    if theirs == (protocol, map_text, digests):
+        return
+    if theirs[0] != protocol:
+        differs = f"protocol {theirs[0]}"
+    elif theirs[1] != map_text:
+        differs = "another topic map"
+    else:
+        sources = theirs[2] if isinstance(theirs[2], dict) else {}
+        changed = sum(1 for name in digests if name in sources and sources[name] != digests[name])
+        differs = (f"{len(digests.keys() - sources.keys())} inputs added, {len(sources.keys() - digests.keys())} "
+                   f"missing, {changed} changed")
+    raise InputError(f"{out} holds a table made from other inputs ({differs}); pass --force to replace it, "
+                     "or choose another --out")
 
 
 class _Collector:

@@ -3,13 +3,18 @@
 A trial is a pure function of (protocol, config, session seed, trial index) that writes one MCAP:
 ``recorder.<protocol>.record_trial(task)``. A session directory holds ``trial-00000.mcap`` … and
 ``session.json`` (protocol, config, seed, provenance, the trials finished so far). Rerunning a session skips
-the finished trials; an interrupted trial stays behind as ``*.mcap.part`` and is recorded afresh.
+the finished trials that verify as sound; an interrupted trial stays behind as ``*.mcap.part`` (finished with
+its summary on SIGINT/SIGTERM) and is recorded afresh. While a run records, it holds ``.afford.lock`` in
+the directory, and a second run on the same directory is refused.
 """
 
 from __future__ import annotations
 
+import errno
 import importlib
 import json
+import os
+import sys
 import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -19,16 +24,28 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from afford_data import provenance
+from afford_data import provenance, salvage
 from afford_data.errors import AffordError, InputError
 from afford_data.executors import make_executor
+from afford_data.integrity import verify_recording
+from afford_data.interrupts import sigterm_as_interrupt
+from afford_data.locking import exclusive
+from afford_data.writer import finish_on_signals, part_path
 from recorder.scene import check_renderer
 
 SESSION_FILE = "session.json"
+LOCK_FILE = ".afford.lock"
+"""Held (and present) while a run records into the session directory."""
+CORRUPT_SUFFIX = ".corrupt"
+PROG = "afford"
 
 
 class RecordingFailed(AffordError):
     """Some trials of a session could not be recorded (the finished ones are kept)."""
+
+
+class DiskFull(Exception):
+    """A trial hit ENOSPC; the session stops (travels from a worker as its error line)."""
 
 
 @dataclass(frozen=True)
@@ -69,31 +86,70 @@ def trial_file(index: int) -> str:
 
 
 def run_trial(task: TrialTask) -> dict[str, Any]:
-    """Record one trial with its protocol's ``record_trial``; returns the trial's summary."""
+    """Record one trial with its protocol's ``record_trial``; returns the trial's summary.
+
+    SIGINT or SIGTERM finish the open file as ``.part`` and say where it is; a full disk raises
+    :class:`DiskFull`, leaving the ``.part`` when it holds a sound chunk and removing it otherwise.
+    """
     module = importlib.import_module(f"recorder.{task.protocol}")
-    return dict(module.record_trial(task))
+    with finish_on_signals(report=_say_unfinished):
+        try:
+            return dict(module.record_trial(task))
+        except OSError as error:
+            if not _disk_full(error):
+                raise
+            part = part_path(task.path)
+            kept = _holds_data(part)
+            if not kept:
+                part.unlink(missing_ok=True)
+            raise DiskFull(f"no space left on device while writing {Path(task.path).name} ("
+                           + (f"what it holds is kept in {part}" if kept else "nothing of it was kept") + ")") from None
 
 
 def run_session(out: Path, protocol: str, config: Mapping[str, Any], trials: int, *, seed: int = 0,
                 workers: int = 1, executor: str = "local", address: str | None = None) -> Path:
-    """Record the ``trials`` trials of a session into ``out`` (resuming it if it exists); returns ``out``."""
+    """Record the ``trials`` trials of a session into ``out`` (resuming it if it exists); returns ``out``.
+
+    One run at a time holds a session (a second is refused, naming the holder's pid). On resume, a finished
+    trial is kept only if :func:`afford_data.integrity.verify_recording` finds it sound; one that is not is
+    moved aside to ``trial-NNNNN.mcap.corrupt`` with a warning and recorded again, and unfinished ``.part``
+    files are removed (the trial is a pure function of the session, so it is recorded again whole). A full
+    disk stops the session at the trial that hit it.
+    """
     out = Path(out)
     if seed < 0:
         raise InputError(f"the session seed must be a non-negative integer, got {seed}")
     if workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
+    if address is not None and executor != "ray":
+        raise InputError("--address names a Ray cluster; it needs --executor ray")
     _require_writable(out)
-    config = json.loads(json.dumps(config))
-    state = _load_or_start(out, protocol, config, seed, trials)
-    check_renderer()
-    done = {entry["index"]: entry for entry in state["trials"] if (out / entry["file"]).is_file()}
-    for index in range(trials):
-        if index not in done and (out / trial_file(index)).is_file():
-            done[index] = {"index": index, "file": trial_file(index)}
-    state["trials"] = sorted(done.values(), key=lambda entry: entry["index"])
-    _save(out, state)
-    tasks = [TrialTask(protocol, config, out.name, seed, index, str(out / trial_file(index)), state["provenance"])
-             for index in range(trials) if index not in done]
+    with sigterm_as_interrupt(), exclusive(out / LOCK_FILE, f"session {out}"):
+        config = json.loads(json.dumps(config))
+        state = _load_or_start(out, protocol, config, seed, trials)
+        check_renderer()
+        done = _finished_trials(out, state, trials)
+        state["trials"] = sorted(done.values(), key=lambda entry: entry["index"])
+        _save(out, state)
+        for index in range(trials):
+            if index not in done:
+                part_path(out / trial_file(index)).unlink(missing_ok=True)
+        tasks = [TrialTask(protocol, config, out.name, seed, index, str(out / trial_file(index)),
+                           state["provenance"]) for index in range(trials) if index not in done]
+        failures = _record(out, state, done, tasks, protocol, trials, workers, executor, address)
+    if failures and failures[0].startswith(f"{DiskFull.__name__}: "):
+        raise RecordingFailed(f"{failures[0].removeprefix(DiskFull.__name__ + ': ')}; the session stopped there, "
+                              f"its {len(done)} finished trials are kept: free some space and rerun the same command")
+    if failures:
+        raise RecordingFailed(f"{len(failures)} of {len(tasks)} trials failed (first: {failures[0]}); the finished "
+                              f"trials are kept, rerun the same command to retry")
+    return out
+
+
+def _record(out: Path, state: dict[str, Any], done: dict[int, dict[str, Any]], tasks: list[TrialTask],
+            protocol: str, trials: int, workers: int, executor: str, address: str | None) -> list[str]:
+    """Run ``tasks``, saving each finished trial into ``state``; returns the failures (a full disk first and
+    alone: it stops the run)."""
     failures: list[str] = []
     with make_executor(executor, workers=workers, address=address) as pool, \
             tqdm(total=trials, initial=trials - len(tasks), unit="trial", desc=f"record {protocol}") as bar:
@@ -103,13 +159,55 @@ def run_session(out: Path, protocol: str, config: Mapping[str, Any], trials: int
                 done[task.index] = {"index": task.index, "file": trial_file(task.index), **outcome.value}
                 state["trials"] = sorted(done.values(), key=lambda entry: entry["index"])
                 _save(out, state)
+            elif str(outcome.error).startswith(f"{DiskFull.__name__}: "):
+                return [str(outcome.error)]
             else:
                 failures.append(f"{trial_file(task.index)}: {outcome.error}")
             bar.update(1)
-    if failures:
-        raise RecordingFailed(f"{len(failures)} of {len(tasks)} trials failed (first: {failures[0]}); the finished "
-                              f"trials are kept, rerun the same command to retry")
-    return out
+    return failures
+
+
+def _finished_trials(out: Path, state: dict[str, Any], trials: int) -> dict[int, dict[str, Any]]:
+    """The trials of ``out`` that are finished and sound, by index (from session.json, or found on disk);
+    unsound ones are moved aside with a warning."""
+    listed = {entry["index"]: entry for entry in state["trials"]}
+    done = {}
+    for index in range(trials):
+        path = out / trial_file(index)
+        if not path.is_file():
+            continue
+        problem = verify_recording(path)
+        if problem is None:
+            done[index] = listed.get(index, {"index": index, "file": trial_file(index)})
+            continue
+        aside = path.with_name(path.name + CORRUPT_SUFFIX)
+        os.replace(path, aside)
+        print(f"{PROG}: warning: {path.name} is not sound ({problem}); moved to {aside.name}, recording it again",
+              file=sys.stderr, flush=True)
+    return done
+
+
+def _say_unfinished(part: Path) -> None:
+    print(f"{PROG}: interrupted: the unfinished trial is finished as {part} (a rerun records it again)",
+          file=sys.stderr, flush=True)
+
+
+def _disk_full(error: BaseException | None) -> bool:
+    """Whether ``error``, or an error it was raised while handling, is ENOSPC or EDQUOT."""
+    while error is not None:
+        if isinstance(error, OSError) and error.errno in (errno.ENOSPC, errno.EDQUOT):
+            return True
+        error = error.__context__
+    return False
+
+
+def _holds_data(part: Path) -> bool:
+    """Whether the unfinished recording ``part`` holds at least one complete chunk or message."""
+    try:
+        scan = salvage.scan(part)
+    except InputError:
+        return False
+    return bool(scan.chunks or scan.loose_messages)
 
 
 def _require_writable(out: Path) -> None:
@@ -130,6 +228,9 @@ def _load_or_start(out: Path, protocol: str, config: dict[str, Any], seed: int, 
         state = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as error:
         raise InputError(f"{path}: not a readable session file ({error})") from None
+    if not isinstance(state, dict) or not isinstance(state.get("trials"), list) \
+            or not all(isinstance(entry, dict) and isinstance(entry.get("index"), int) for entry in state["trials"]):
+        raise InputError(f"{path}: not a session file (a JSON object with a list of trials); choose another --out")
     recorded = (state.get("protocol"), state.get("seed"), state.get("config"))
     if recorded != (protocol, seed, config):
         raise InputError(f"{out} holds a session recorded with other settings (protocol {state.get('protocol')}, "

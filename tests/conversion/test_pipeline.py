@@ -44,7 +44,7 @@ def test_session_converts_to_one_row_per_trial_with_provenance(session: Path, tm
 def test_rerun_resumes_from_the_row_cache_and_writes_the_same_bytes(session: Path, tmp_path: Path) -> None:
     out = tmp_path / "table.parquet"
     ridge2009.convert([session / "trial-00000.mcap", session / "trial-00001.mcap"], out)
-    first = ridge2009.convert([session], out)
+    first = ridge2009.convert([session], out, force=True)  # other inputs: the table is replaced, its cache used
     assert (first.converted, first.cached) == (2, 2)
     before = out.read_bytes()
     again = ridge2009.convert([session], out)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import pytest
@@ -118,3 +120,37 @@ def test_native_threads_are_capped_in_process_until_close() -> None:
 def test_native_threads_below_one_are_refused() -> None:
     with pytest.raises(ValueError, match="native_threads must be at least 1, got 0"):
         make_executor("local", workers=2, native_threads=0)
+
+
+ORPHAN_SCRIPT = """
+import sys, time
+from afford_data.executors import make_executor
+with make_executor("local", workers=2) as executor:
+    list(executor.imap_unordered(time.sleep, [0.1, 0.1]))  # both workers up
+    print(" ".join(str(pid) for pid in executor._pool._processes), flush=True)
+    list(executor.imap_unordered(time.sleep, [120, 120]))
+"""
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie (a container's init may not reap them)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal is Linux's")
+@pytest.mark.parametrize("signame", ["SIGKILL", "SIGTERM"])
+def test_pool_workers_die_with_their_parent(signame: str) -> None:
+    parent = subprocess.Popen([sys.executable, "-c", ORPHAN_SCRIPT], stdout=subprocess.PIPE, text=True)
+    assert parent.stdout is not None
+    workers = [int(pid) for pid in parent.stdout.readline().split()]
+    assert len(workers) == 2 and all(alive(pid) for pid in workers)
+    parent.send_signal(getattr(signal, signame))  # no chance to clean up: the workers must see it themselves
+    parent.wait(timeout=30)
+    deadline = time.monotonic() + 20
+    while any(alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [pid for pid in workers if alive(pid)]

@@ -298,3 +298,48 @@ def test_signal_during_a_write_is_handled_after_it(tmp_path: Path) -> None:
     with open_bag(part_path(path)) as bag:
         assert bag.report.complete, bag.report
         assert bag.message_counts[COLOR] > 4
+
+
+def test_a_second_writer_on_the_same_path_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "trial.mcap"
+    items = trial_messages(frames=3)
+    with RecordingWriter(path) as first:
+        with pytest.raises(FileExistsError, match="another writer has it open"):
+            RecordingWriter(path)
+        for topic, t, message in items:
+            first.write(topic, message, t)
+    assert read_all(path) == as_written(items)  # the refused writer truncated nothing
+
+
+def test_a_leftover_part_file_is_never_truncated(tmp_path: Path) -> None:
+    path = tmp_path / "trial.mcap"
+    part_path(path).write_bytes(b"salvage me")
+    with pytest.raises(FileExistsError):
+        RecordingWriter(path)
+    assert part_path(path).read_bytes() == b"salvage me"
+
+
+ANY_WRITER_SCRIPT = textwrap.dedent("""
+    import os, signal, sys
+    from afford_data import messages as m
+    from afford_data.writer import RecordingWriter, finish_on_signals
+    with finish_on_signals(report=lambda part: print("finished", part, flush=True)):
+        with RecordingWriter(sys.argv[1]) as writer:  # opened inside: found among the open writers
+            for i in range(1000):
+                t = 1_700_000_000_000_000_000 + i * 10_000_000
+                writer.write("/h", m.header(t, "f"), t)
+                if i == 300:
+                    os.kill(os.getpid(), signal.SIGTERM)
+    print("not reached")
+""")
+
+
+def test_signal_finishes_every_open_writer_and_reports_it(tmp_path: Path) -> None:
+    path = tmp_path / "trial.mcap"
+    done = subprocess.run([sys.executable, "-c", ANY_WRITER_SCRIPT, str(path)], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 128 + signal.SIGTERM, done.stderr
+    assert done.stdout == f"finished {part_path(path)}\n"
+    with open_bag(part_path(path)) as bag:
+        assert bag.report.complete, bag.report
+        assert bag.message_counts == {"/h": 301}

@@ -294,6 +294,7 @@ def write_derived(directory: Path, table: FeatureTable, version: str, splits: Se
                   card_extra: Mapping[str, Any], identity_files: Mapping[str, str]) -> None:
     """Write the statistics, the Hugging Face parts and the data card of ``table`` and ``splits`` into
     ``directory``; the card also lists ``identity_files`` (the table's and manifests' sha256s)."""
+    splits = sorted(splits, key=lambda split: split.name)  # as ``manifests`` lists them, so refresh agrees
     write_atomic(directory / STATS_FILE, stats.stats_bytes(stats.table_stats(table)))
     configs = [HFConfig("default", {"train": [TABLE_FILE]}, {"train": len(table)}, {"train": table.table.nbytes})]
     for split in splits:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pandas as pd
@@ -10,7 +11,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
 
-from afford_data import datasets, pipeline
+from afford_data import dataset_card, datasets, pipeline
 from afford_data.errors import ValidationFailed
 from afford_data.splits import load_split
 
@@ -66,3 +67,49 @@ def test_mar2015_v1_passes_doctor_and_holds_every_tool_pose() -> None:
     assert [(len(f.train), len(f.test)) for f in prediction.folds] == [(315, 105)]
     _, loo = datasets.load("mar2015", "leave-one-tool-pose-out", root=ROOT)
     assert len(loo.folds) == 21
+
+
+@pytest.mark.parametrize("version", [RIDGE2009, MAR2015], ids=["ridge2009", "mar2015"])
+def test_packaged_versions_are_what_refresh_writes_from_their_unchanged_tables(version: Path, tmp_path: Path) -> None:
+    copy = tmp_path / version.parent.name / version.name
+    shutil.copytree(version, copy)
+    datasets.refresh(copy)
+    assert _files(copy) == _files(version)
+    card = (version / "README.md").read_text()
+    assert "DATACARD.md" not in card and "papers/" not in card and "DESIGN.md" not in card and "§" not in card
+    assert dataset_card.CITATIONS[version.parent.name] in card
+
+
+def test_mar2015_v1_card_cites_the_paper_with_its_doi() -> None:
+    assert "doi.org/10.1109/ICRA.2015.7139640" in (MAR2015 / "README.md").read_text()
+
+
+def _edited_copy(tmp_path: Path) -> Path:
+    """A copy of ridge2009 v1 whose manifest moves 10 test ids of every fold into its training set."""
+    copy = tmp_path / "ridge2009" / "v1"
+    shutil.copytree(RIDGE2009, copy)
+    path = copy / "splits" / "leave-one-object-out.json"
+    manifest = json.loads(path.read_text())
+    for fold in manifest["folds"]:
+        fold["train"], fold["test"] = sorted(fold["train"] + fold["test"][:10]), fold["test"][10:]
+    path.write_text(json.dumps(manifest))
+    return copy
+
+
+def test_an_edited_ridge2009_v1_manifest_is_refused_by_doctor_and_load(tmp_path: Path) -> None:
+    copy = _edited_copy(tmp_path)
+    failed = [check.name for check in pipeline.doctor(copy) if not check.ok]
+    assert failed == ["data card sha256s"]
+    with pytest.raises(ValidationFailed, match=r"leave-one-object-out\.json has sha256"):
+        datasets.load("ridge2009", "leave-one-object-out", root=tmp_path)
+
+
+@pytest.mark.xfail(strict=True, reason="learn --dataset is to call datasets.verify_published (helper-C's part)")
+def test_an_edited_ridge2009_v1_manifest_is_refused_by_learn(tmp_path: Path) -> None:
+    copy = _edited_copy(tmp_path)
+    with pytest.raises(ValidationFailed, match=r"leave-one-object-out\.json has sha256"):
+        pipeline.learn("ridge2009", tmp_path / "report", dataset=copy, quick=True)
+
+
+def _files(directory: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}

@@ -11,7 +11,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import afford_data
-from afford_data import dataset_card, datasets, pipeline
+from afford_data import cli, dataset_card, datasets, pipeline
 from afford_data.errors import AffordError, InputError, ProtocolUnavailable, ValidationFailed
 from afford_data.provenance import sha256_file
 from afford_data.schemas import RIDGE2009
@@ -278,3 +278,20 @@ def test_default_roots_read_the_packaged_datasets_and_publish_under_out(monkeypa
     monkeypatch.delenv("AFFORD_DATASETS", raising=False)
     assert datasets.default_root() == Path(afford_data.__file__).resolve().parent.parent / "datasets"
     assert Path("out/datasets") == datasets.PUBLISH_ROOT
+
+
+def test_cli_publish_defaults_to_out_datasets_and_accepts_an_identical_republish(
+        published: tuple[Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    table_path, _ = published
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    args = ["publish", str(table_path), "--protocol", "ridge2009", "--version", "v2"]
+    assert cli.main(args) == 0
+    assert capsys.readouterr().out == "published out/datasets/ridge2009/v2\n"
+    assert all(check.ok for check in pipeline.doctor(work / "out" / "datasets" / "ridge2009" / "v2"))
+    assert cli.main([*args, "--command", "afford convert s0 --protocol ridge2009 --out t.parquet"]) == 0
+    assert capsys.readouterr().out == "already published (same table and splits): out/datasets/ridge2009/v2\n"
+    assert cli.main([*args, "--root", str(tmp_path / "elsewhere")]) == 0
+    assert (tmp_path / "elsewhere" / "ridge2009" / "v2" / "README.md").is_file()

@@ -435,12 +435,12 @@ def _convert_task(task: _Task) -> _Converted:
     try:
         with open_bag(task.source.path, task.topic_map) as bag:
             try:
+                if wrong := type_errors(bag.topics, converter.topic_types):
+                    raise TrialError(f"{'; '.join(wrong)} (check the types of the topics --topic-map renames)")
                 if missing := [t for t in converter.required_topics if t not in bag.topics]:
                     raise TrialError(f"missing required topic{'s' * (len(missing) > 1)} {', '.join(missing)} "
                                      f"(has {', '.join(sorted(bag.topics)) or 'none'}; map other names with "
                                      "--topic-map)")
-                if wrong := type_errors(bag.topics, converter.topic_types):
-                    raise TrialError(f"{'; '.join(wrong)} (check the types of the topics --topic-map renames)")
                 return _Converted(converter.convert_trial(bag, task.window), damage=_damage(bag))
             except (TrialError, InputError) as error:
                 return _Converted(None, str(error), damage=_damage(bag))

@@ -9,6 +9,7 @@ finds a failed check. Protocol-specific work is delegated to the protocol's modu
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import os
 import sys
@@ -17,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from afford_data import __version__, registry
-from afford_data.errors import AffordError, InputError, ProtocolUnavailable
+from afford_data.errors import EX_SOFTWARE, AffordError, InputError, ProtocolUnavailable
 
 PROG = "afford"
 
@@ -38,11 +39,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (OSError, MemoryError) as error:
         _fail(_describe_os_error(error))
         return 2
-    except Exception as error:  # the last line of defence: still one line, with a way to see more
+    except Exception as error:  # the last line of defence: a bug, still one line, with a way to see more
         if os.environ.get("AFFORD_DEBUG"):
             raise
-        _fail(f"internal error: {type(error).__name__}: {error} (set AFFORD_DEBUG=1 for a traceback)")
-        return 1
+        detail = " ".join(f"{type(error).__name__}: {error}".split())
+        _fail(f"internal error (a bug in afford-data {__version__}): {detail}; please report it with the "
+              "command line and the traceback that AFFORD_DEBUG=1 prints")
+        return EX_SOFTWARE
 
 
 def _fail(message: str) -> None:
@@ -56,11 +59,25 @@ def _describe_os_error(error: BaseException) -> str:
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with usage errors as one line and exit 2 (argparse prints usage plus the line)."""
+    """argparse with usage errors as one line and exit 2 (argparse prints usage plus the line); a verb's
+    errors name the verb, an unknown verb gets the closest ones."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        _fail(f"{self.prog}: {message}")
+        verb = self.prog.removeprefix(PROG).strip()
+        _fail(f"{verb}: {message}" if verb else message)
         raise SystemExit(2)
+
+    verbs: Sequence[str] = ()
+    """The verbs of the top-level parser (empty for a verb's own parser)."""
+
+    def parse_known_args(self, args: Sequence[str] | None = None,
+                         namespace: argparse.Namespace | None = None) -> tuple[argparse.Namespace, list[str]]:
+        word = next((arg for arg in args or () if not arg.startswith("-")), None)
+        if self.verbs and word is not None and word not in self.verbs:  # argparse lists every verb, unranked
+            close = difflib.get_close_matches(word, self.verbs, n=1)
+            self.error(f"unknown verb {word!r}; " + (f"did you mean {close[0]!r}?" if close else
+                                                     f"verbs: {', '.join(self.verbs)}"))
+        return super().parse_known_args(args, namespace)
 
 
 def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
@@ -146,6 +163,7 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     recover.add_argument("source", type=Path, metavar="IN.mcap")
     recover.add_argument("dest", type=Path, metavar="OUT.mcap")
     recover.set_defaults(handler=_recover)
+    parser.verbs = list(verbs.choices)
     return parser
 
 

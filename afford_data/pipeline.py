@@ -48,6 +48,7 @@ def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Pat
         raise InputError(f"protocol {protocol!r} has no published splits defined; "
                          f"protocols with splits: {', '.join(PUBLISHED_SPLITS)}")
     table = tables.read_table(table_path)
+    registry.module(protocol, "learners").check_table(table)  # what learn refuses is never published
     splits = PUBLISHED_SPLITS[protocol](table)
     commands = list(commands or [])
     if not commands or not commands[-1].startswith("afford publish"):

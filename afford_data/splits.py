@@ -390,8 +390,14 @@ def load_split(path: PathLike, table: FeatureTable | PathLike) -> Split:
 
 def _split(samples: Samples, name: str, generator: str, params: dict[str, Any], seed: int | None,
            folds: list[Fold]) -> Split:
-    return Split(name=name, protocol=samples.protocol, table_sha256=samples.table_sha256,
-                 generator=generator, params=params, seed=seed, folds=tuple(folds))
+    """The generated split, refused (ValidationFailed) by the same fold checks as a loaded manifest."""
+    split = Split(name=name, protocol=samples.protocol, table_sha256=samples.table_sha256,
+                  generator=generator, params=params, seed=seed, folds=tuple(folds))
+    problems = fold_problems(split)
+    if problems:
+        shown = "; ".join(problems[:3]) + (f"; … ({len(problems)} problems in all)" if len(problems) > 3 else "")
+        raise ValidationFailed(f"generated split {name} refused: {shown}")
+    return split
 
 
 def _fold(name: str, ids: np.ndarray, train: np.ndarray, test: np.ndarray) -> Fold:

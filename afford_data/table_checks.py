@@ -134,11 +134,10 @@ def _protocol_column(table: FeatureTable) -> Check:
 
 
 def _views(table: FeatureTable) -> Check:
-    names = table.table.column_names
     bad = [column for columns in table.views.values() for column in columns
-           if column not in names or table.table.schema.field(column).type != pa.float64()]
+           if table.table.schema.field(column).type != pa.float64()]
     if bad:
-        return Check("views", False, f"view columns missing or not float64: {', '.join(bad)}")
+        return Check("views", False, f"view columns not float64: {', '.join(bad)}")
     widths = ", ".join(f"{name} ({len(columns)})" for name, columns in table.views.items())
     return Check("views", True, widths or "no views")
 

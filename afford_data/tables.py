@@ -175,6 +175,9 @@ def read_table(path: PathLike) -> FeatureTable:
         raise InputError(f"{path}: malformed afford metadata ({error})") from None
     if not isinstance(schema_meta, dict) or not {"protocol", "views"} <= schema_meta.keys():
         raise InputError(f"{path}: afford metadata lacks protocol or views")
+    problem = _metadata_problem(schema_meta, table.column_names)
+    if problem:
+        raise InputError(f"{path}: not a feature table: {problem}")
     return FeatureTable(table=table, schema_meta=schema_meta, sha256=sha256_bytes(data), path=path)
 
 
@@ -201,10 +204,29 @@ def table_problems(table: pa.Table, schema: TableSchema) -> list[str]:
     return problems
 
 
+def identity_problems(table: pa.Table, protocol: str) -> list[str]:
+    """What breaks the identity of ``table``'s rows: null or repeated sample_ids, rows of another protocol."""
+    problems = []
+    if "sample_id" in table.column_names:
+        sample_ids = table.column("sample_id")
+        if sample_ids.null_count:
+            problems.append(f"{sample_ids.null_count} null sample_ids")
+        repeated = [c["values"] for c in pc.value_counts(sample_ids.drop_null()).to_pylist() if c["counts"] > 1]
+        if repeated:
+            problems.append(f"{len(repeated)} repeated sample_ids, first {repeated[0]!r}")
+    if "protocol" in table.column_names:
+        others = sorted(set(pc.unique(table.column("protocol")).to_pylist()) - {protocol}, key=str)
+        if others:
+            problems.append(f"protocol column holds {', '.join(map(str, others))}, expected only {protocol}")
+    return problems
+
+
 def validate_table(table_or_path: FeatureTable | pa.Table | PathLike, schema: TableSchema) -> None:
-    """Raise ValidationFailed (one line) unless the table has exactly ``schema``'s columns and types."""
+    """Raise ValidationFailed (one line) unless the table has exactly ``schema``'s columns and types and
+    its rows are identified uniquely (``identity_problems``)."""
+    path = None
     if isinstance(table_or_path, FeatureTable):
-        table = table_or_path.table
+        table, path = table_or_path.table, table_or_path.path
     elif isinstance(table_or_path, pa.Table):
         table = table_or_path
     else:
@@ -213,9 +235,10 @@ def validate_table(table_or_path: FeatureTable | pa.Table | PathLike, schema: Ta
             table = _parse_parquet(path.read_bytes(), path)
         except OSError as error:
             raise InputError(f"{path}: cannot read ({error.strerror or error})") from None
-    problems = table_problems(table, schema)
+    problems = table_problems(table, schema) + identity_problems(table, schema.protocol)
     if problems:
-        raise ValidationFailed(f"table does not match the {schema.protocol} schema: {'; '.join(problems)}")
+        where = f"{path}: " if path is not None else ""
+        raise ValidationFailed(f"{where}table does not match the {schema.protocol} schema: {'; '.join(problems)}")
 
 
 def _listing(names: list[str], limit: int = 8) -> str:
@@ -265,15 +288,30 @@ def _conform(rows: list[dict[str, Any]] | pa.Table, schema: TableSchema) -> pa.T
 
 
 def _check_identity(table: pa.Table, schema: TableSchema) -> None:
-    sample_ids = table.column("sample_id")
-    if pc.count_distinct(sample_ids).as_py() != table.num_rows:
-        counts = pc.value_counts(sample_ids)
-        duplicate = next(c["values"] for c in counts.to_pylist() if c["counts"] > 1)
-        raise ValidationFailed(f"duplicate sample_id {duplicate!r}")
-    protocols = set(pc.unique(table.column("protocol")).to_pylist())
-    if protocols - {schema.protocol}:
-        others = ", ".join(sorted(protocols - {schema.protocol}))
-        raise ValidationFailed(f"protocol column holds {others}, expected only {schema.protocol}")
+    problems = identity_problems(table, schema.protocol)
+    if problems:
+        raise ValidationFailed(f"rows do not match the {schema.protocol} schema: {'; '.join(problems)}")
+
+
+def _metadata_problem(meta: dict[str, Any], names: list[str]) -> str | None:
+    """Why the ``afford`` metadata ``meta`` cannot describe a table with columns ``names``, or None.
+
+    Checked on reading so that every FeatureTable accessor (views, factors, labels, sample_ids) holds.
+    """
+    views = meta["views"]
+    if not isinstance(views, dict) or not all(
+            isinstance(columns, list) and all(isinstance(c, str) for c in columns) for columns in views.values()):
+        return "the afford metadata's views must map each view name to a list of column names"
+    for key in ("factors", "labels"):
+        value = meta.get(key, [])
+        if not isinstance(value, list) or not all(isinstance(c, str) for c in value):
+            return f"the afford metadata's {key} must be a list of column names"
+    if not isinstance(meta.get("units", {}), dict):
+        return "the afford metadata's units must map column names to units"
+    named = [*IDENTITY_COLUMNS, *meta.get("factors", []), *meta.get("labels", []),
+             *(column for columns in views.values() for column in columns)]
+    missing = [name for name in dict.fromkeys(named) if name not in names]
+    return f"columns named by its metadata are missing: {_listing(missing)}" if missing else None
 
 
 def _metadata(schema: TableSchema, provenance: dict[str, Any], extra: dict[str, Any]) -> bytes:

@@ -336,26 +336,37 @@ def _metric(values: list[float], paper: float | None) -> dict[str, Any]:
     return {"mean": float(np.mean(values)), "std": float(np.std(values)), "paper": paper, "folds": values}
 
 
-def _load(dataset: Path | None, table: Path | None) -> tuple[Any, dict[str, tuple[Any, str]]]:
-    """The feature table and its two splits (keyed "prediction", "leave_one_out") with their source."""
+def check_table(feature_table: Any) -> None:
+    """Refuse (one line) a table this experiment cannot run on: not a mar2015 table, not its schema, rows
+    not uniquely identified, missing effects, fewer than two tool-poses. ``publish`` runs the same check,
+    so every published mar2015 dataset is learnable."""
     from afford_data.errors import InputError, ValidationFailed
     from afford_data.schemas import MAR2015
+    from afford_data.tables import validate_table
+
+    where = feature_table.path or "table"
+    if feature_table.protocol != PROTOCOL:
+        raise InputError(f"{where}: a {feature_table.protocol} table, not {PROTOCOL}")
+    validate_table(feature_table, MAR2015)
+    missing = int(np.isnan(feature_table.view("effect")).sum())
+    if missing:
+        raise ValidationFailed(f"{where}: {missing} missing values in the effect view; "
+                               f"{PROTOCOL} needs every trial's 11 effects")
+    if len(set(feature_table.column(GROUP_COLUMN))) < 2:
+        raise ValidationFailed(f"{where}: {PROTOCOL} needs at least two tool-poses")
+
+
+def _load(dataset: Path | None, table: Path | None) -> tuple[Any, dict[str, tuple[Any, str]]]:
+    """The feature table and its two splits (keyed "prediction", "leave_one_out") with their source."""
+    from afford_data.errors import InputError
     from afford_data.splits import leave_one_group_out, load_split, per_group_fraction
-    from afford_data.tables import read_table, validate_table
+    from afford_data.tables import read_table
 
     if dataset is None and table is None:
         raise InputError("mar2015 learn needs a dataset directory or a feature table")
     table_path = Path(table) if table is not None else Path(dataset) / "features.parquet"
     feature_table = read_table(table_path)
-    if feature_table.protocol != PROTOCOL:
-        raise InputError(f"{table_path}: a {feature_table.protocol} table, not {PROTOCOL}")
-    validate_table(feature_table, MAR2015)
-    missing = int(np.isnan(feature_table.view("effect")).sum())
-    if missing:
-        raise ValidationFailed(f"{table_path}: {missing} missing values in the effect view; "
-                               f"{PROTOCOL} needs every trial's 11 effects")
-    if len(set(feature_table.column(GROUP_COLUMN))) < 2:
-        raise ValidationFailed(f"{table_path}: {PROTOCOL} needs at least two tool-poses")
+    check_table(feature_table)
     if dataset is not None:
         splits = {}
         for key, name in (("prediction", PREDICTION_SPLIT), ("leave_one_out", LOO_SPLIT)):

@@ -326,25 +326,38 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     return results
 
 
-def _load(dataset: Path | None, table: Path | None) -> tuple[Any, Any, str]:
-    """The feature table, its leave-one-object-out split and where the split came from."""
+def check_table(feature_table: Any) -> None:
+    """Refuse (one line) a table this experiment cannot run on: not a ridge2009 table, not its schema,
+    rows not uniquely identified, missing feature values, fewer than two objects. ``publish`` runs the
+    same check, so every published ridge2009 dataset is learnable."""
     from afford_data.errors import InputError, ValidationFailed
     from afford_data.schemas import RIDGE2009
+    from afford_data.tables import validate_table
+
+    where = feature_table.path or "table"
+    if feature_table.protocol != PROTOCOL:
+        raise InputError(f"{where}: a {feature_table.protocol} table, not {PROTOCOL}")
+    validate_table(feature_table, RIDGE2009)
+    for view in ("object", "effect"):
+        missing = int(np.isnan(feature_table.view(view)).sum())
+        if missing:
+            raise ValidationFailed(f"{where}: {missing} missing values in the {view} view; "
+                                   f"{PROTOCOL} needs complete feature rows")
+    if len(set(feature_table.column(GROUP_COLUMN))) < 2:
+        raise ValidationFailed(f"{where}: {PROTOCOL} needs pushes of at least two objects (leave-one-object-out)")
+
+
+def _load(dataset: Path | None, table: Path | None) -> tuple[Any, Any, str]:
+    """The feature table, its leave-one-object-out split and where the split came from."""
+    from afford_data.errors import InputError
     from afford_data.splits import leave_one_group_out, load_split
-    from afford_data.tables import read_table, validate_table
+    from afford_data.tables import read_table
 
     if dataset is None and table is None:
         raise InputError("ridge2009 learn needs a dataset directory or a feature table")
     table_path = Path(table) if table is not None else Path(dataset) / "features.parquet"
     feature_table = read_table(table_path)
-    if feature_table.protocol != PROTOCOL:
-        raise InputError(f"{table_path}: a {feature_table.protocol} table, not {PROTOCOL}")
-    validate_table(feature_table, RIDGE2009)
-    for view in ("object", "effect"):
-        missing = int(np.isnan(feature_table.view(view)).sum())
-        if missing:
-            raise ValidationFailed(f"{table_path}: {missing} missing values in the {view} view; "
-                                   f"{PROTOCOL} needs complete feature rows")
+    check_table(feature_table)
     if dataset is not None:
         split_path = Path(dataset) / "splits" / f"{SPLIT_NAME}.json"
         return feature_table, load_split(split_path, feature_table), f"published ({split_path.name})"

@@ -138,8 +138,12 @@ def test_generators_partition_arbitrary_samples(n: int, n_groups: int, seed: int
         repeated_kfold(samples, 2, 2, seed),
         repeated_kfold(samples, 2, 1, seed, group_column="g"),
         random_train_sizes(samples, [1, 0.5], 2, seed),
-        per_group_fraction(samples, "g", 0.5, seed),
     ]
+    if n > n_groups:
+        splits.append(per_group_fraction(samples, "g", 0.5, seed))
+    else:  # every group has one row, which trains: the generated split's checks refuse the empty test set
+        with pytest.raises(ValidationFailed, match="generated split g-fraction refused: fold r00: empty test set"):
+            per_group_fraction(samples, "g", 0.5, seed)
     for split in splits:
         for fold in split.folds:
             assert set(fold.train).isdisjoint(fold.test)

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
+import pyarrow as pa
 import pyarrow.parquet as pq
+import pytest
 
+from afford_data.errors import InputError
 from afford_data.splits import leave_one_group_out, save_split
 from afford_data.table_checks import check_split, check_table, describe_split, describe_table
 from afford_data.tables import write_table
@@ -40,17 +44,37 @@ def test_a_sound_table_passes_every_check(tmp_path: Path) -> None:
 def test_table_checks_name_what_is_wrong(tmp_path: Path) -> None:
     path = tmp_path / "t.parquet"
     write_table(toy_rows(10), path, TOY, provenance={})
-    broken = pq.read_table(path).drop_columns(["effect_dy"])
-    pq.write_table(broken, path)
+    extra = pq.read_table(path)
+    pq.write_table(extra.append_column("colour", pa.array(["red"] * extra.num_rows)), path)
     checks = by_name(check_table(path, TOY))
-    assert not checks["schema"].ok and checks["schema"].detail == "missing columns effect_dy"
-    assert not checks["views"].ok and "effect_dy" in checks["views"].detail
+    assert not checks["schema"].ok and checks["schema"].detail == "extra columns colour"
     assert not checks["provenance"].ok
     unknown = by_name(check_table(path))
     assert unknown["schema"].detail == "no schema registered for protocol 'toy'"
     path.write_text("not parquet")
     (readable,) = check_table(path)
     assert not readable.ok and "not a readable Parquet file" in readable.detail
+
+
+@pytest.mark.parametrize(("damage", "detail"), [
+    ("view column", "columns named by its metadata are missing: effect_dy"),
+    ("sample_id", "columns named by its metadata are missing: sample_id"),
+    ("views a list", "views must map each view name to a list of column names"),
+])
+def test_a_table_its_metadata_does_not_describe_is_unreadable(tmp_path: Path, damage: str, detail: str) -> None:
+    path = tmp_path / "t.parquet"
+    write_table(toy_rows(10), path, TOY, provenance={})
+    table = pq.read_table(path)
+    if damage == "views a list":
+        meta = json.loads(table.schema.metadata[b"afford"])
+        table = table.replace_schema_metadata({b"afford": json.dumps({**meta, "views": list(meta["views"])})})
+    else:
+        table = table.drop_columns(["effect_dy" if damage == "view column" else "sample_id"])
+    pq.write_table(table, path)
+    (readable,) = check_table(path, TOY)
+    assert not readable.ok and readable.detail.endswith(detail)
+    with pytest.raises(InputError, match=detail):
+        describe_table(path)
 
 
 def test_split_checks_find_the_published_table_and_a_changed_one(tmp_path: Path) -> None:

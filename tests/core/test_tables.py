@@ -123,7 +123,7 @@ def test_rows_with_a_missing_or_extra_column_are_refused(tmp_path: Path) -> None
 
 def test_rows_with_duplicate_ids_wrong_protocol_or_bad_types_are_refused(tmp_path: Path) -> None:
     rows = toy_rows(5)
-    with pytest.raises(ValidationFailed, match="duplicate sample_id"):
+    with pytest.raises(ValidationFailed, match="1 repeated sample_ids, first 'toy/s0/"):
         write_table([*rows, rows[0]], tmp_path / "t.parquet", TOY, provenance={})
     with pytest.raises(ValidationFailed, match="protocol column holds other"):
         write_table([*rows[1:], {**rows[0], "protocol": "other"}], tmp_path / "t.parquet", TOY, provenance={})

@@ -97,6 +97,31 @@ RIDGE2009 = TableSchema(
 
 _MAR2015_SIDES = ("left", "right", "below", "over")  # x ≤ cx, x > cx, y ≤ cy, y > cy (image rows grow down)
 _MAR2015_OFFSETS = tuple(f"offset_{'m' if cm < 0 else 'p' if cm > 0 else ''}{abs(cm)}" for cm in range(-5, 6))
+_MAR2015_SIDE_TEXT = {"left": "x ≤ cx", "right": "x > cx", "below": "y ≤ cy", "over": "y > cy"}
+_MAR2015_TOOL_DESCRIPTIONS = {  # of the oriented, cropped tool-end contour; (cx, cy) its centre, y image rows
+    **{f"tool_defect_depth_{i}": f"depth of the convexity defect ranked {i + 1} by depth (0 when fewer)"
+       for i in range(5)},
+    **{f"tool_defect_direction_hist_{i}": f"convexity defects whose normal angle is in [{45 * i}°, {45 * i + 45}°)"
+       for i in range(8)},
+    **{f"tool_skeleton_{kind}_{side}": f"skeleton {text} with {where}"
+       for kind, text in (("joints", "joints (≥ 3 branches)"), ("ends", "end points (1 branch)"))
+       for side, where in _MAR2015_SIDE_TEXT.items()},
+    **{f"tool_{nu}": f"normalised central moment ν{nu[2:]} of the contour" for nu in ("nu02", "nu20", "nu11")},
+    "tool_area": "area enclosed by the contour", "tool_perimeter": "perimeter of the contour",
+    "tool_compactness": "4π · area / perimeter²", "tool_length": "major axis of the fitted ellipse",
+    "tool_width": "minor axis of the fitted ellipse", "tool_aspect_ratio": "bounding-box width over height",
+    "tool_extent_right": "distance from cx to the bounding box's right edge",
+    "tool_extent_left": "distance from cx to the bounding box's left edge",
+    "tool_elongation": "ellipse length over width", "tool_rectangularity": "area over ellipse length × width",
+    "tool_hull_area": "area of the convex hull", "tool_solidity": "area over convex-hull area",
+    "tool_bending_energy": "mean squared change of the outward-normal angle between contour points",
+    **{f"tool_angle_hist_{i}": f"contour points whose outward-normal angle is in [{45 * i}°, {45 * i + 45}°)"
+       for i in range(8)},
+    **{f"tool_fourier_{p}": f"value {p} of the real DFT of the centre-distance signal (OpenCV CCS packing)"
+       for p in range(15)},
+    **{f"tool_wavelet_{p}": f"coefficient {p} of the centre-distance signal on dilated, shifted db4 scaling functions"
+       for p in range(15)},
+}
 
 MAR2015 = TableSchema(
     protocol="mar2015",
@@ -136,6 +161,7 @@ MAR2015 = TableSchema(
         "pose": "grasp orientation of the hand holding the tool: left, front or right",
         "tool_pose": "tool and pose as `<tool>/<pose>`; the group of the prediction and leave-one-out splits",
         "seed": "seed of the trial (randomised hand pose and cube position)",
+        **_MAR2015_TOOL_DESCRIPTIONS,
         **{f"effect_{name}": f"planar displacement of the cube after the pull approaching at {cm:+d} cm"
            for name, cm in zip(_MAR2015_OFFSETS, range(-5, 6), strict=True)},
     },

@@ -126,11 +126,10 @@ def body(table: FeatureTable, version: str, files: Mapping[str, str], splits: Se
     ]
     if len(configs) > 1:
         lines.append(f'fold = load_dataset("{path}", "{configs[1].name}")  # fold["train"], fold["test"]')
+    if splits:
+        lines += ["", "from afford_data import datasets  # this toolkit: the table and a split, their sha256s checked",
+                  f'table, split = datasets.load("{table.protocol}", "{splits[0].name}", version="{version}")']
     lines += [
-        "",
-        "from afford_data import datasets  # this toolkit: the table and a split, their sha256s checked",
-        f'table, split = datasets.load("{table.protocol}", "{splits[0].name}", version="{version}")'
-        if splits else "",
         "```", "",
         "The table is plain Parquet (pandas, polars, DuckDB read `features.parquet`); each column's unit and "
         "description are in the card below (tables written from this version on also carry them in each "

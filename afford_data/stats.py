@@ -1,10 +1,11 @@
 """Per-column statistics of a published table, in the shape LeRobot's ``stats.json`` has.
 
 ``table_stats`` covers the whole table (every numeric column but the identity ones, with quantiles);
-``training_stats`` covers each fold's training rows of a split, for the feature-view columns, with what
-``splits.NormalisationStats`` fits: min and max (``range``), mean and population std (``zscore``). NaNs are
-left out of every statistic, as the learners leave them out; ``count`` is the number of values used. Each
-statistic is a one-element list, as LeRobot stores a feature of shape ``(1,)``.
+``training_stats`` covers each fold's training rows of a split, per feature view as vectors (a LeRobot
+feature of shape ``(d,)``), with what ``splits.NormalisationStats`` fits: min and max (``range``), mean and
+population std (``zscore``). NaNs are left out of every statistic, as the learners leave them out;
+``count`` is the number of values used. A column's statistic in ``table_stats`` is a one-element list, as
+LeRobot stores a feature of shape ``(1,)``.
 """
 
 from __future__ import annotations
@@ -52,14 +53,20 @@ def table_stats(table: FeatureTable) -> dict[str, dict[str, list[Any]]]:
 
 
 def training_stats(table: FeatureTable, folds: Any) -> dict[str, Any]:
-    """Fold name → column → statistics of that fold's training rows, for the feature-view columns.
+    """Each feature view's columns, and per fold and view the statistics of the fold's training rows as
+    vectors in column order (what ``NormalisationStats.fit`` on ``Split.arrays``' ``X_train`` computes).
 
     ``folds`` are ``splits.Fold`` objects (anything with ``name`` and ``train`` sample_ids).
     """
-    columns = [column for view in table.views.values() for column in view]
-    return {fold.name: {column: column_stats(table.column(column, fold.train), quantiles=False)
-                        for column in columns}
-            for fold in folds}
+    per_fold = {}
+    for fold in folds:
+        per_fold[fold.name] = {}
+        for view in table.views:
+            X = table.view(view, fold.train)
+            columns = [column_stats(X[:, j], quantiles=False) for j in range(X.shape[1])]
+            per_fold[fold.name][view] = {key: [c[key][0] for c in columns] for key in ("count", "mean", "std", "min",
+                                                                                         "max")}
+    return {"columns": dict(table.views), "folds": per_fold}
 
 
 def stats_bytes(stats: dict[str, Any]) -> bytes:

@@ -104,7 +104,6 @@ def test_an_edited_ridge2009_v1_manifest_is_refused_by_doctor_and_load(tmp_path:
         datasets.load("ridge2009", "leave-one-object-out", root=tmp_path)
 
 
-@pytest.mark.xfail(strict=True, reason="learn --dataset is to call datasets.verify_published (helper-C's part)")
 def test_an_edited_ridge2009_v1_manifest_is_refused_by_learn(tmp_path: Path) -> None:
     copy = _edited_copy(tmp_path)
     with pytest.raises(ValidationFailed, match=r"leave-one-object-out\.json has sha256"):

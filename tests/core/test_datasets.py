@@ -119,14 +119,15 @@ def test_stats_cover_the_table_and_each_folds_training_rows_as_the_learners_norm
     assert whole["object_area"]["count"] == [32] and "seed" not in whole and "sample_id" not in whole
     assert set(whole["push_index"]) == {"count", "mean", "std", "min", "max", "q01", "q10", "q50", "q90", "q99"}
     per_fold = json.loads((directory / "stats" / "leave-one-object-out.json").read_text())
+    assert per_fold["columns"] == table.views
     fold = split.folds[2]
-    X = table.view("object", fold.train)
-    columns = table.views["object"]
+    X = split.arrays(table, fold, "object").X_train
+    view = per_fold["folds"][fold.name]["object"]
+    assert view["count"] == [len(fold.train)] * X.shape[1]
     for method, (offset_key, scale_key) in (("zscore", ("mean", "std")), ("range", ("min", "max"))):
         fitted = NormalisationStats.fit(X, method=method)
-        offset = [per_fold[fold.name][c][offset_key][0] for c in columns]
-        second = np.array([per_fold[fold.name][c][scale_key][0] for c in columns])
-        scale = second if method == "zscore" else second - np.array(offset)
+        offset, second = np.array(view[offset_key]), np.array(view[scale_key])
+        scale = second if method == "zscore" else second - offset
         np.testing.assert_allclose(offset, fitted.offset)
         np.testing.assert_allclose(np.where(scale > 0, scale, 1.0), fitted.scale)
 

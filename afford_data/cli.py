@@ -162,6 +162,7 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     recover = verbs.add_parser("recover", help="salvage a truncated or corrupt recording")
     recover.add_argument("source", type=Path, metavar="IN.mcap")
     recover.add_argument("dest", type=Path, metavar="OUT.mcap")
+    recover.add_argument("--force", action="store_true", help="replace OUT.mcap if it exists")
     recover.set_defaults(handler=_recover)
     parser.verbs = list(verbs.choices)
     return parser
@@ -288,7 +289,7 @@ def _doctor(args: argparse.Namespace) -> int:
 def _recover(args: argparse.Namespace) -> int:
     from afford_data.recover import recover
 
-    report = recover(args.source, args.dest)
+    report = recover(args.source, args.dest, force=args.force)
     print(report)
     return 0
 

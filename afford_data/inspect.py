@@ -29,15 +29,20 @@ _CRC_BLOCK = 1 << 22
 
 
 def describe_bag(path: str | Path) -> dict[str, Any]:
-    """A JSON-able summary: format, time span, topics with types and counts, metadata, damage."""
+    """A JSON-able summary: format, time span, topics with types and counts, metadata, damage. ``complete``
+    is checked for MCAP files (every chunk decompressed and CRC-checked, no message decoded); for other
+    formats it says that it was not verified."""
     with open_bag(path) as bag:
         counts = bag.message_counts
         description: dict[str, Any] = {"path": str(path), "format": bag.kind}
         if isinstance(bag, McapBag):
+            bag.verify()  # decompress and CRC-check every chunk: cheap next to decoding, and what complete means
             scan = bag.scan
             description.update(profile=scan.profile, library=scan.library, size_bytes=scan.size,
                                chunks=len(scan.chunks),
                                compression=sorted({c.compression or "none" for c in scan.chunks}))
+            if unchecked := sum(1 for chunk in scan.chunks if not chunk.crc):
+                description["chunks_without_crc"] = unchecked
         start, end = bag.time_span or (None, None)
         description.update(
             start_ns=start, end_ns=end,
@@ -47,6 +52,9 @@ def describe_bag(path: str | Path) -> dict[str, Any]:
                     for topic, typename in sorted(bag.topics.items())],
             metadata={name: data for name, data in bag.metadata},
         )
+        if not isinstance(bag, McapBag):
+            description["complete"] = "not verified; run afford doctor"
+            return description
         report = bag.report
         description["complete"] = report.complete
         if not report.complete:

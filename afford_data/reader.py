@@ -86,6 +86,11 @@ class Bag(ABC):
         """Why messages on ``topic`` cannot be decoded, or ``""`` when they can."""
         return ""
 
+    def losses(self, topics: Iterable[str], start_ns: int | None = None, end_ns: int | None = None) -> list[str]:
+        """``"topics: why"`` for each damaged part of the bag that may have held messages on ``topics``
+        logged in ``[start_ns, end_ns)``; empty when none did. (rosbags raises on damage instead.)"""
+        return []
+
     @property
     def metadata(self) -> list[tuple[str, dict[str, str]]]:
         """MCAP metadata records ``(name, data)``; empty for other formats."""
@@ -195,6 +200,7 @@ class McapBag(Bag):
         self._scan = salvage.scan(path)
         self._stream: BinaryIO = open(path, "rb")  # noqa: SIM115 (closed by close)
         self._bad: dict[int, tuple[int, str]] = {}  # chunk offset -> (record size, reason)
+        self._sound: set[int] = set()  # offsets of the chunks that loaded and passed their CRC
         self._counts: dict[int, int] = dict(self._scan.summary_message_counts or {})
         if not self._scan.summary_ok:
             self._harvest()  # channels may be defined only inside chunks
@@ -280,6 +286,69 @@ class McapBag(Bag):
     def close(self) -> None:
         self._stream.close()
 
+    def verify(self) -> None:
+        """Load every chunk not read yet, so that :attr:`report` covers each chunk's CRC."""
+        self._verify(self._scan.chunks)
+
+    def losses(self, topics: Iterable[str], start_ns: int | None = None, end_ns: int | None = None) -> list[str]:
+        """See :meth:`Bag.losses`. The chunks of the span not read yet are verified first. A damaged chunk's
+        times and channels come from the summary's chunk index, else from its header and message indexes;
+        a region that did not parse, without a summary, lies between the sound chunks around it (the writer
+        writes in log-time order) and may have held any topic."""
+        raws = {self._raw[topic] for topic in topics if topic in self._raw}
+        wanted = {cid for cid, raw in self._channel_topics.items() if raw in raws}
+        low = start_ns if start_ns is not None else 0
+        high = end_ns if end_ns is not None else 1 << 64
+        self._verify(chunk for chunk in self._scan.chunks
+                     if chunk.end_ns >= low and chunk.start_ns < high and self._may_hold(chunk.channel_ids, wanted))
+        lines = []
+        for first, last, channels, why in self._damaged_spans():
+            hit = sorted({self._names[self._channel_topics[cid]] for cid in wanted
+                          if channels is None or cid in channels})
+            if hit and last >= low and first < high:
+                lines.append(f"{', '.join(hit)}: {why}")
+        return lines
+
+    def _verify(self, chunks: Iterable[salvage.ChunkInfo]) -> None:
+        """Load (and split into records) each of ``chunks`` not yet known sound or damaged."""
+        pending = [chunk for chunk in chunks if chunk.offset not in self._sound and chunk.offset not in self._bad]
+        for chunk, data in self.chunks_data(pending):
+            if data is not None:
+                try:
+                    for _ in salvage.chunk_records(data):
+                        pass
+                except salvage.ChunkDamaged as exc:
+                    self._bad[chunk.offset] = (chunk.end - chunk.offset, str(exc))
+
+    def _may_hold(self, channel_ids: set[int] | frozenset[int], wanted: set[int]) -> bool:
+        """Whether a chunk indexed as holding ``channel_ids`` may hold a message on ``wanted`` (message indexes
+        naming unknown channels, or none, are no evidence)."""
+        return not channel_ids or not channel_ids <= self._scan.channels.keys() or bool(channel_ids & wanted)
+
+    def _damaged_spans(self) -> Iterator[tuple[int, int, set[int] | frozenset[int] | None, str]]:
+        """``(first, last log time, channels or None for any, why)`` of each damaged part found so far."""
+        scan = self._scan
+        chunks = {chunk.offset: chunk for chunk in scan.chunks}
+        for offset in sorted(self._bad.keys() | (scan.indexed_chunks.keys() - chunks.keys())):
+            index, chunk = scan.indexed_chunks.get(offset), chunks.get(offset)
+            why = f"chunk at byte {offset}: " + (self._bad[offset][1] if offset in self._bad else
+                                                 "its record does not parse")
+            if index is not None:
+                yield index.start_ns, index.end_ns, index.channel_ids or None, why
+            elif chunk is not None:
+                known = chunk.channel_ids and chunk.channel_ids <= scan.channels.keys()
+                yield chunk.start_ns, chunk.end_ns, chunk.channel_ids if known else None, why
+        if scan.summary_ok:
+            return  # the summary indexes every chunk; what else a damaged region held is no message
+        sound = [chunk for chunk in scan.chunks if chunk.offset not in self._bad]
+        for damage in scan.damage:
+            if damage.offset in chunks or (scan.data_end_offset is not None and damage.offset > scan.data_end_offset):
+                continue
+            before = [chunk.end_ns for chunk in sound if chunk.offset < damage.offset]
+            after = [chunk.start_ns for chunk in sound if chunk.offset >= damage.offset + damage.length]
+            yield (max(before) if before else 0, min(after) if after else 1 << 64, None,
+                   f"{damage.reason} ({damage.length} bytes)")
+
     def chunks_data(self, chunks: Iterable[salvage.ChunkInfo]) -> Iterator[tuple[salvage.ChunkInfo, bytes | None]]:
         """``(chunk, decompressed records)`` in order, None (noted in :attr:`report`) for a damaged chunk."""
         loaded = salvage.load_chunks(self._stream.fileno(), chunks)
@@ -289,6 +358,7 @@ class McapBag(Bag):
                     self._bad[chunk.offset] = (chunk.end - chunk.offset, str(data))
                     yield chunk, None
                 else:
+                    self._sound.add(chunk.offset)
                     yield chunk, data
         finally:
             loaded.close()

@@ -4,8 +4,9 @@
 through the footer when one is present and its CRC holds, and notes every region it could not use as a
 :class:`Damage`. After a region that does not parse (a flipped length, garbage) it resynchronises on the
 next plausible chunk header, and chunks the summary indexes are added even when the walk missed them.
-:func:`load_chunk` decompresses one chunk and checks its CRC (:func:`load_chunks` many, on worker threads);
-:func:`chunk_records` splits a chunk into records.
+:func:`load_chunk` decompresses one chunk, never past the size its header claims nor past
+:func:`max_chunk_bytes` (a decompression bomb is one damaged chunk), and checks its CRC (:func:`load_chunks`
+many, on worker threads); :func:`chunk_records` splits a chunk into records.
 """
 
 from __future__ import annotations
@@ -53,6 +54,9 @@ _RESYNC_WINDOW = 1 << 20
 _MAX_CHUNK_HEAD = _RECORD_HEADER.size + _CHUNK_FIXED.size + 4 + 8  # compression names are at most 4 bytes
 LOAD_THREADS = 2
 LOOKAHEAD = 2
+MAX_CHUNK_BYTES_ENV = "AFFORD_MAX_CHUNK_BYTES"
+DEFAULT_MAX_CHUNK_BYTES = 256 << 20
+"""Larger than any chunk a recorder writes (mcap's default is 1 MiB; one message makes one chunk at most)."""
 
 
 class ChunkDamaged(Exception):
@@ -102,6 +106,16 @@ class ChunkInfo:
 
 
 @dataclass(frozen=True)
+class IndexedChunk:
+    """What a sound summary's chunk index says of one chunk (CRC-protected, unlike the chunk's header)."""
+
+    start_ns: int
+    end_ns: int
+    channel_ids: frozenset[int]
+    """The channels its message indexes cover (empty when the writer wrote none)."""
+
+
+@dataclass(frozen=True)
 class LooseMessage:
     """A message record outside any chunk."""
 
@@ -140,6 +154,8 @@ class McapScan:
     data_section_crc: int | None = None
     summary_ok: bool = False
     summary_message_counts: dict[int, int] | None = None
+    indexed_chunks: dict[int, IndexedChunk] = field(default_factory=dict)
+    """The sound summary's chunk indexes by chunk offset, also of chunks whose header no longer parses."""
     damage: list[Damage] = field(default_factory=list)
 
     @property
@@ -167,25 +183,40 @@ def scan(path: str | Path) -> McapScan:
                 raise InputError(f"{path} is cut inside the MCAP magic ({size} bytes): nothing to read")
             raise InputError(f"{path} is not an MCAP file (wrong magic)")
         result = McapScan(path=path, size=size)
-        chunk_times = _read_summary(stream, result)
+        _read_summary(stream, result)
         _walk(stream, result)
-        _add_summary_chunks(stream, result, chunk_times)
+        _add_summary_chunks(stream, result)
         return result
 
 
-def load_chunk(fd: int, chunk: ChunkInfo) -> bytes:
+def max_chunk_bytes() -> int:
+    """The most bytes one chunk may take, compressed or decompressed: ``$AFFORD_MAX_CHUNK_BYTES``, else
+    :data:`DEFAULT_MAX_CHUNK_BYTES`. A chunk claiming more is damaged, so no header costs more memory."""
+    text = os.environ.get(MAX_CHUNK_BYTES_ENV, "")
+    if not text:
+        return DEFAULT_MAX_CHUNK_BYTES
+    if not text.isdigit() or int(text) == 0:
+        raise InputError(f"{MAX_CHUNK_BYTES_ENV} must be a positive number of bytes, got {text!r}")
+    return int(text)
+
+
+def load_chunk(fd: int, chunk: ChunkInfo, max_bytes: int | None = None) -> bytes:
     """The decompressed records of ``chunk`` read from file descriptor ``fd``, CRC-checked; raises
-    :class:`ChunkDamaged`. Thread-safe (positioned reads)."""
+    :class:`ChunkDamaged`, also for a chunk over ``max_bytes`` (default :func:`max_chunk_bytes`) or one
+    that decompresses to more than its header says. Memory is bounded by what the header claims, whatever
+    the compressed frame says of itself. Thread-safe (positioned reads)."""
+    limit = max_chunk_bytes() if max_bytes is None else max_bytes
+    if chunk.uncompressed_size > limit or chunk.data_length > limit:
+        raise ChunkDamaged(f"chunk claims {max(chunk.uncompressed_size, chunk.data_length)} bytes, over the "
+                           f"limit of {limit} (set {MAX_CHUNK_BYTES_ENV} to read larger chunks)")
     data = os.pread(fd, chunk.data_length, chunk.data_offset)
     if len(data) != chunk.data_length:
         raise ChunkDamaged("chunk body is cut short")
-    try:
-        if chunk.compression == "zstd":
-            data = zstandard.ZstdDecompressor().decompress(data, max_output_size=chunk.uncompressed_size)
-        elif chunk.compression == "lz4":
-            data = lz4.frame.decompress(data)
-    except (zstandard.ZstdError, RuntimeError, ValueError) as exc:
-        raise ChunkDamaged(f"{chunk.compression} decompression failed: {exc}") from None
+    if chunk.compression:
+        data = _decompress(chunk.compression, data, chunk.uncompressed_size + 1)
+        if len(data) > chunk.uncompressed_size:
+            raise ChunkDamaged(f"chunk decompresses to more than the {chunk.uncompressed_size} bytes its header "
+                               "says")
     if len(data) != chunk.uncompressed_size:
         raise ChunkDamaged(f"chunk decompresses to {len(data)} bytes, header says {chunk.uncompressed_size}")
     if chunk.crc and zlib.crc32(data) != chunk.crc:
@@ -193,15 +224,41 @@ def load_chunk(fd: int, chunk: ChunkInfo) -> bytes:
     return data
 
 
+def _decompress(compression: str, data: bytes, cap: int) -> bytes:
+    """At most ``cap`` bytes of the decompressed ``data``, by the streaming decompressors (the one-shot
+    functions trust the frame's own content size: a bomb's claim). Raises :class:`ChunkDamaged`."""
+    parts: list[bytes] = []
+    wanted = cap
+    try:
+        if compression == "zstd":
+            reader = zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True)
+            while wanted and (part := reader.read(wanted)):
+                parts.append(part)
+                wanted -= len(part)
+        else:
+            decompressor = lz4.frame.LZ4FrameDecompressor()
+            part = decompressor.decompress(data, max_length=wanted)
+            while part:
+                parts.append(part)
+                wanted -= len(part)
+                if not wanted or decompressor.eof or decompressor.needs_input:
+                    break
+                part = decompressor.decompress(b"", max_length=wanted)
+    except (zstandard.ZstdError, RuntimeError, ValueError) as exc:
+        raise ChunkDamaged(f"{compression} decompression failed: {exc}") from None
+    return parts[0] if len(parts) == 1 else b"".join(parts)
+
+
 def load_chunks(fd: int, chunks: Iterable[ChunkInfo],
                 lookahead: int = LOOKAHEAD) -> Iterator[tuple[ChunkInfo, bytes | ChunkDamaged]]:
     """``(chunk, records or why it is damaged)`` for ``chunks`` in order, loaded ``lookahead`` chunks ahead
     on worker threads (decompression and CRC release the GIL, so they overlap with the consumer)."""
+    limit = max_chunk_bytes()
     pool = ThreadPoolExecutor(max_workers=LOAD_THREADS, thread_name_prefix="mcap-chunks")
     pending: deque[tuple[ChunkInfo, Future[bytes]]] = deque()
     try:
         for chunk in chunks:
-            pending.append((chunk, pool.submit(load_chunk, fd, chunk)))
+            pending.append((chunk, pool.submit(load_chunk, fd, chunk, limit)))
             if len(pending) > lookahead:
                 yield _result(*pending.popleft())
         while pending:
@@ -270,28 +327,27 @@ def parse_metadata(body: memoryview) -> tuple[str, dict[str, str]]:
 # --- summary ---------------------------------------------------------------------------------------
 
 
-def _read_summary(stream: BinaryIO, result: McapScan) -> dict[int, tuple[int, int]]:
-    """Read the summary through the footer into ``result``; returns ``{chunk offset: (start, end)}`` from
-    its chunk indexes (CRC-protected, unlike the chunk headers' own times)."""
+def _read_summary(stream: BinaryIO, result: McapScan) -> None:
+    """Read the summary through the footer into ``result`` when it is there and sound."""
     if result.size < len(MAGIC) * 2 + _FOOTER.size:
-        return {}
+        return
     stream.seek(result.size - _FOOTER_SIZE)
     tail = stream.read(_FOOTER_SIZE)
     if tail[-len(MAGIC):] != MAGIC:
-        return {}
+        return
     opcode, length, summary_start, _, summary_crc = _FOOTER.unpack_from(tail, 0)
     footer_offset = result.size - _FOOTER_SIZE
     if opcode != OP_FOOTER or length != 20 or not 0 < summary_start <= footer_offset:
-        return {}
+        return
     stream.seek(summary_start)
     summary = stream.read(footer_offset - summary_start)
     if summary_crc and zlib.crc32(tail[:_FOOTER.size - 4], zlib.crc32(summary)) != summary_crc:
         result.damage.append(Damage(summary_start, len(summary), "summary CRC mismatch"))
-        return {}
+        return
     schemas: dict[int, SchemaInfo] = {}
     channels: dict[int, ChannelInfo] = {}
     counts: dict[int, int] | None = None
-    chunk_times: dict[int, tuple[int, int]] = {}
+    indexed: dict[int, IndexedChunk] = {}
     try:
         for opcode, body in chunk_records(summary):
             if opcode == OP_SCHEMA:
@@ -301,18 +357,19 @@ def _read_summary(stream: BinaryIO, result: McapScan) -> dict[int, tuple[int, in
                 channel = parse_channel(body)
                 channels[channel.id] = channel
             elif opcode == OP_CHUNK_INDEX:
-                start, end, offset = struct.unpack_from("<QQQ", body, 0)
-                chunk_times[offset] = (start, end)
+                start, end, offset, _, map_length = struct.unpack_from("<QQQQI", body, 0)
+                entries = struct.iter_unpack("<HQ", body[36:36 + map_length])
+                indexed[offset] = IndexedChunk(start, end, frozenset(channel for channel, _ in entries))
             elif opcode == OP_STATISTICS:
                 counts = _statistics_counts(body)
     except (ChunkDamaged, ValueError, struct.error):
         result.damage.append(Damage(summary_start, len(summary), "summary records do not parse"))
-        return {}
+        return
     result.schemas.update(schemas)
     result.channels.update(channels)
     result.summary_message_counts = counts
+    result.indexed_chunks = indexed
     result.summary_ok = True
-    return chunk_times
 
 
 def _statistics_counts(body: memoryview) -> dict[int, int]:
@@ -322,11 +379,11 @@ def _statistics_counts(body: memoryview) -> dict[int, int]:
     return dict(entries)
 
 
-def _add_summary_chunks(stream: BinaryIO, result: McapScan, chunk_times: dict[int, tuple[int, int]]) -> None:
+def _add_summary_chunks(stream: BinaryIO, result: McapScan) -> None:
     """Add the chunks the summary indexes that the walk did not reach (it lost sync before them), and take
-    every indexed chunk's time range from the summary."""
+    every indexed chunk's time range and channels from the summary."""
     known = {chunk.offset for chunk in result.chunks}
-    missing = [offset for offset in chunk_times if offset not in known]
+    missing = [offset for offset in result.indexed_chunks if offset not in known]
     for offset in missing:
         chunk = _chunk_at(stream, offset, result.size)
         if chunk is not None:
@@ -334,8 +391,9 @@ def _add_summary_chunks(stream: BinaryIO, result: McapScan, chunk_times: dict[in
     if missing:
         result.chunks.sort(key=lambda chunk: chunk.offset)
     for chunk in result.chunks:
-        if chunk.offset in chunk_times:
-            chunk.start_ns, chunk.end_ns = chunk_times[chunk.offset]
+        if (index := result.indexed_chunks.get(chunk.offset)) is not None:
+            chunk.start_ns, chunk.end_ns = index.start_ns, index.end_ns
+            chunk.channel_ids = set(index.channel_ids) or chunk.channel_ids
 
 
 # --- data section walk ----------------------------------------------------------------------------

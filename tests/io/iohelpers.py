@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 from typing import Any
 
+import lz4.frame
+import mcap.writer
 import numpy as np
+import pytest
+import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Chunk
@@ -96,6 +101,39 @@ def flip_bit(path: Path, offset: int, bit: int = 0) -> None:
     data[offset] ^= 1 << bit
     path.write_bytes(bytes(data))
 
+
+_BLOCK = bytes(1 << 20)
+
+
+def zstd_bomb(size: int) -> bytes:
+    """One zstd frame of ``size`` zero bytes (its header carries the size), compressed without holding them."""
+    compressor = zstandard.ZstdCompressor(level=1).compressobj(size=size)
+    return b"".join([*(compressor.compress(_BLOCK) for _ in range(size // len(_BLOCK))), compressor.flush()])
+
+
+def lz4_bomb(size: int) -> bytes:
+    """One lz4 frame of ``size`` zero bytes (its header carries the size), compressed without holding them."""
+    compressor = lz4.frame.LZ4FrameCompressor()
+    parts = [compressor.begin(source_size=size), *(compressor.compress(_BLOCK) for _ in range(size // len(_BLOCK)))]
+    return b"".join([*parts, compressor.flush()])
+
+
+def write_with_bomb(path: Path, items: list[tuple[str, int, Any]], victim: int, body: bytes | None, claim: int,
+                    **options: Any) -> Path:
+    """Write ``items`` like :func:`write_recording`, but chunk number ``victim`` gets ``body`` (default: its
+    own compressed records) as its data and claims ``claim`` uncompressed bytes, its index and summary
+    otherwise sound: the hostile file a decompression bomb is."""
+    real = mcap.writer.Chunk
+    numbers = itertools.count()
+
+    def chunk(**fields: Any) -> Any:
+        if next(numbers) == victim:
+            fields.update(uncompressed_size=claim, **({"data": body} if body is not None else {}))
+        return real(**fields)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(mcap.writer, "Chunk", chunk)
+        return write_recording(path, items, **options)
 
 
 

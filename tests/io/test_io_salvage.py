@@ -163,7 +163,7 @@ def test_random_bit_flips_anywhere(recording: Path, chunks: list, tmp_path: Path
             got = _raw(bag)
         assert set(untouched) <= set(got), f"flip at {offset}"
         assert [t for _, t, _ in got] == sorted(t for _, t, _ in got)
-        assert_sound(recover(damaged, tmp_path / "recovered.mcap").dest)
+        assert_sound(recover(damaged, tmp_path / "recovered.mcap", force=True).dest)
 
 
 KILL_SCRIPT = textwrap.dedent("""

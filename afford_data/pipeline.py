@@ -1,7 +1,8 @@
 """The pipeline layer: what chains recorder, converters and learners, and what the CLI dispatches on paths.
 
 This is the one module that reaches all three parts (through ``afford_data.registry``), so the parts
-themselves never import each other.
+themselves never import each other. Each function imports the modules it uses, so that ``afford info
+TRIAL.mcap`` loads no Parquet or scikit-learn machinery and ``afford doctor TABLE`` no bag readers.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from inspect import signature
 from pathlib import Path
 from typing import Any
 
-from afford_data import closed_loop, datasets, inspect, registry, splits, table_checks, tables
+from afford_data import registry
 from afford_data.checks import Check
 from afford_data.errors import AffordError, InputError
 
@@ -24,10 +25,14 @@ DATASET_TABLE = "features.parquet"
 
 
 def _ridge2009_splits(table: Any) -> list[Any]:
+    from afford_data import splits
+
     return [splits.leave_one_group_out(table, "object", name="leave-one-object-out")]
 
 
 def _mar2015_splits(table: Any) -> list[Any]:
+    from afford_data import splits
+
     return [
         splits.per_group_fraction(table, "tool_pose", 0.75, seed=0, name="prediction"),
         splits.leave_one_group_out(table, "tool_pose", name="leave-one-tool-pose-out"),
@@ -43,6 +48,8 @@ PUBLISHED_SPLITS: dict[str, Callable[[Any], list[Any]]] = {
 def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Path | None = None,
             commands: list[str] | None = None) -> Path:
     """Publish ``table_path`` as ``<datasets_root>/<protocol>/<version>`` with the protocol's splits."""
+    from afford_data import datasets, tables
+
     registry.get(protocol)
     if protocol not in PUBLISHED_SPLITS:
         raise InputError(f"protocol {protocol!r} has no published splits defined; "
@@ -60,7 +67,10 @@ def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Pat
 def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path | None = None,
           quick: bool = False, seed: int = 0, categories: int | None = None) -> dict[str, Any]:
     """Run ``protocol``'s experiment; by default on its published v1 dataset. ``categories`` fixes the number
-    of affordance categories of a protocol that discovers them (mar2015)."""
+    of affordance categories of a protocol that discovers them (mar2015). A published ``dataset`` is used
+    only when its files have the sha256s its data card lists (an edited split manifest is refused)."""
+    from afford_data import datasets
+
     module = registry.module(protocol, "learners")
     options: dict[str, Any] = {}
     if categories is not None:
@@ -74,6 +84,8 @@ def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path 
         if not dataset.is_dir():
             raise InputError(f"no published dataset at {dataset}; pass --dataset or --table, "
                              f"or run `afford reproduce {protocol}`")
+    if dataset is not None:
+        datasets.verify_published(dataset)
     return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed, **options)
 
 
@@ -89,6 +101,8 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
     For mar2015 the report ends with the paper's online experiment (``afford_data.closed_loop``), its
     recordings under ``out/online``.
     """
+    from afford_data import closed_loop
+
     out = Path(out)
     recorder = registry.module(protocol, "recorder")
     converter = registry.module(protocol, "converters")
@@ -150,18 +164,23 @@ def kind_of(path: Path) -> str:
 def describe(path: Path) -> dict[str, Any]:
     """A JSON-able description of any path ``afford info`` accepts."""
     kind = kind_of(path)
+    path = Path(path)
     if kind == "session":
-        return _describe_session(Path(path))
+        return _describe_session(path)
+    if kind == "bag":
+        from afford_data import inspect
+
+        return {"kind": "bag", **inspect.describe_bag(path)}
+    from afford_data import table_checks
+
     if kind == "dataset":
         description = {"kind": "dataset", "path": str(path),
-                       "table": table_checks.describe_table(Path(path) / DATASET_TABLE)}
-        description["splits"] = [table_checks.describe_split(p) for p in sorted((Path(path) / "splits").glob("*.json"))]
+                       "table": table_checks.describe_table(path / DATASET_TABLE)}
+        description["splits"] = [table_checks.describe_split(p) for p in sorted((path / "splits").glob("*.json"))]
         return description
     if kind == "table":
         return table_checks.describe_table(path)
-    if kind == "split":
-        return table_checks.describe_split(path)
-    return {"kind": "bag", **inspect.describe_bag(path)}
+    return table_checks.describe_split(path)
 
 
 def doctor(path: Path) -> list[Check]:
@@ -170,6 +189,12 @@ def doctor(path: Path) -> list[Check]:
     path = Path(path)
     if kind == "session":
         return _check_session(path)
+    if kind == "bag":
+        from afford_data import inspect
+
+        return inspect.check_recording(path)
+    from afford_data import datasets, table_checks
+
     if kind == "dataset":
         checks = [*table_checks.check_table(path / DATASET_TABLE), *datasets.check_published(path)]
         for split in sorted((path / "splits").glob("*.json")):
@@ -177,10 +202,8 @@ def doctor(path: Path) -> list[Check]:
         return checks
     if kind == "table":
         return table_checks.check_table(path)
-    if kind == "split":
-        table = path.parent.parent / DATASET_TABLE
-        return table_checks.check_split(path, table if table.is_file() else None)
-    return inspect.check_recording(path)
+    table = path.parent.parent / DATASET_TABLE
+    return table_checks.check_split(path, table if table.is_file() else None)
 
 
 def _read_session(path: Path) -> dict[str, Any]:
@@ -201,6 +224,8 @@ def _describe_session(path: Path) -> dict[str, Any]:
 
 
 def _check_session(path: Path) -> list[Check]:
+    from afford_data import inspect
+
     session = _read_session(path)
     checks = [Check("session.json", True, f"protocol {session.get('protocol')}, seed {session.get('seed')}")]
     partial = sorted(path.glob("trial-*.mcap.part"))

@@ -1,7 +1,8 @@
 """Published splits: folds as lists of sample_ids, bound to the sha256 of the table they refer to.
 
 A manifest is JSON (``afford-split/1``). Generators build splits from a FeatureTable (or a ``Samples``
-of ids and columns) with scikit-learn's splitters and seeded numpy generators; ``load_split`` refuses a
+of ids and columns) with scikit-learn's splitters (imported by the generators only: reading a manifest,
+as ``afford info`` does, needs no scikit-learn) and seeded numpy generators; ``load_split`` refuses a
 manifest whose table changed; ``NormalisationStats`` computes statistics from the training part only.
 """
 
@@ -18,15 +19,6 @@ from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
-from sklearn.model_selection import (
-    GroupKFold,
-    LeaveOneGroupOut,
-    RepeatedKFold,
-    RepeatedStratifiedKFold,
-    ShuffleSplit,
-    StratifiedGroupKFold,
-    StratifiedShuffleSplit,
-)
 
 from afford_data.errors import InputError, ValidationFailed
 from afford_data.provenance import write_atomic
@@ -205,6 +197,8 @@ class NormalisationStats:
 
 def leave_one_group_out(table: FeatureTable | Samples, group_column: str, *, name: str | None = None) -> Split:
     """One fold per value of ``group_column``: that group is the test set, every other row trains."""
+    from sklearn.model_selection import LeaveOneGroupOut  # scikit-learn only where a split is generated
+
     samples = Samples.of(table)
     groups = samples.column(group_column)
     if len(np.unique(groups)) < 2:
@@ -232,6 +226,8 @@ def repeated_kfold(
     ``group_column`` keeps each group within one fold; ``stratify_column`` balances its classes.
     Folds are named ``r<repeat>-k<fold>``.
     """
+    from sklearn.model_selection import RepeatedKFold, RepeatedStratifiedKFold
+
     samples = Samples.of(table)
     ids = samples.sample_ids
     groups = samples.column(group_column) if group_column else None
@@ -262,6 +258,8 @@ def random_train_sizes(
 ) -> Split:
     """For each training-set size (a count, or a fraction in (0, 1)), ``n_repeats`` random draws;
     the rest of the rows is the test set. Folds are named ``n<size>-r<repeat>``."""
+    from sklearn.model_selection import ShuffleSplit, StratifiedShuffleSplit
+
     samples = Samples.of(table)
     ids = samples.sample_ids
     classes = samples.column(stratify_column) if stratify_column else None
@@ -406,6 +404,8 @@ def _fold(name: str, ids: np.ndarray, train: np.ndarray, test: np.ndarray) -> Fo
 
 def _grouped_repeats(ids: np.ndarray, groups: np.ndarray, classes: np.ndarray | None, n_splits: int,
                      n_repeats: int, seed: int) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    from sklearn.model_selection import GroupKFold, StratifiedGroupKFold
+
     for repeat_seed in _child_seeds(seed, n_repeats):
         if classes is None:
             splitter = GroupKFold(n_splits=n_splits, shuffle=True, random_state=repeat_seed)

@@ -100,16 +100,34 @@ def learn(table: Callable[[Path], str], protocol: str = "ridge2009") -> Callable
     return lambda d: ["learn", protocol, "--table", table(d), "--quick", "--out", str(d / "report")]
 
 
-def changed_dataset(directory: Path) -> str:
-    """A copy of the published ridge2009 v1 whose table lost a row (its splits no longer fit it)."""
+def copied_dataset(directory: Path, edit: Callable[[Path], None]) -> str:
+    """A copy of the published ridge2009 v1 under ``directory``, after ``edit(copy)``."""
+    source = PUBLISHED / "ridge2009" / "v1"
     copy = directory / "v1"
-    for source in (PUBLISHED / "ridge2009" / "v1").rglob("*"):
-        if source.is_file():
-            target = copy / source.relative_to(PUBLISHED / "ridge2009" / "v1")
+    for path in source.rglob("*"):
+        if path.is_file():
+            target = copy / path.relative_to(source)
             target.parent.mkdir(parents=True, exist_ok=True)
-            target.write_bytes(source.read_bytes())
-    edited_table(copy, "ridge2009", lambda table: table.slice(1), name="features.parquet")
+            target.write_bytes(path.read_bytes())
+    edit(copy)
     return str(copy)
+
+
+def table_lost_a_row(copy: Path) -> None:
+    edited_table(copy, "ridge2009", lambda table: table.slice(1), name="features.parquet")
+
+
+def ids_moved_into_training(copy: Path) -> None:
+    """Ten test ids of the first fold moved into its training set: test data leaking into training."""
+    path = copy / "splits" / "leave-one-object-out.json"
+    manifest = json.loads(path.read_text())
+    fold = manifest["folds"][0]
+    fold["train"], fold["test"] = sorted(fold["train"] + fold["test"][:10]), fold["test"][10:]
+    path.write_text(json.dumps(manifest))
+
+
+def learn_on(edit: Callable[[Path], None]) -> Callable[[Path], list[str]]:
+    return lambda d: ["learn", "ridge2009", "--dataset", copied_dataset(d, edit), "--quick", "--out", str(d / "r")]
 
 
 # --- the corpus ------------------------------------------------------------------------------------------
@@ -178,8 +196,9 @@ CASES = [
     Case("doctor-duplicate-sample-id", lambda d: ["doctor", ridge(duplicate_first_row)(d)],
          "FAIL  sample_ids: 1 repeated sample_ids", code=1),
     # splits
-    Case("learn-on-a-changed-dataset", lambda d: ["learn", "ridge2009", "--dataset", changed_dataset(d),
-                                                  "--out", str(d / "report")], "sha256"),
+    Case("learn-on-a-changed-dataset", learn_on(table_lost_a_row), "features.parquet has sha256"),
+    Case("learn-on-an-edited-split-manifest", learn_on(ids_moved_into_training),
+         "splits/leave-one-object-out.json has sha256"),
     Case("info-split-not-a-manifest", lambda d: ["info", write(d, "s.json", "[]")], "not a split manifest"),
 ]
 

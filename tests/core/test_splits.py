@@ -283,3 +283,12 @@ def test_generators_name_bad_columns(table: FeatureTable) -> None:
         leave_one_group_out(table, "session")
     with pytest.raises(ValueError, match="no column 'colour' to split by; columns: session, trial_index, object"):
         repeated_kfold(table, 2, 1, seed=0, stratify_column="colour")
+
+
+def test_a_generated_split_of_a_table_with_a_repeated_sample_id_is_refused() -> None:
+    """The generators run the fold checks a loaded manifest gets: a repeated id never trains and tests."""
+    ids = np.array(["a", "b", "c", "d", "a"], dtype=object)
+    samples = Samples(ids, {"g": np.array([0, 1, 0, 1, 1])}, table_sha256="a" * 64, protocol="toy")
+    with pytest.raises(ValidationFailed, match="generated split leave-one-g-out refused: fold g=0: 1 sample_ids "
+                                               "in both train and test"):
+        leave_one_group_out(samples, "g")

@@ -441,7 +441,10 @@ def _convert_task(task: _Task) -> _Converted:
                     raise TrialError(f"missing required topic{'s' * (len(missing) > 1)} {', '.join(missing)} "
                                      f"(has {', '.join(sorted(bag.topics)) or 'none'}; map other names with "
                                      "--topic-map)")
-                return _Converted(converter.convert_trial(bag, task.window), damage=_damage(bag))
+                row = converter.convert_trial(bag, task.window)
+                if lost := bag.losses(converter.required_topics, task.window.start_ns, task.window.end_ns):
+                    raise TrialError(f"required topics lost messages to damage: {'; '.join(lost)}")
+                return _Converted(row, damage=_damage(bag))
             except (TrialError, InputError) as error:
                 return _Converted(None, str(error), damage=_damage(bag))
     except (InputError, OSError) as error:

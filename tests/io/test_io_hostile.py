@@ -188,3 +188,25 @@ def test_a_failed_recover_leaves_nothing_behind(tmp_path: Path, small_file_limit
     err = capsys.readouterr().err
     assert err.startswith("afford: error:") and err.count("\n") == 1, err
     assert list(out.iterdir()) == []
+
+
+def test_losses_name_the_topics_and_span_of_what_damage_took(corpus: dict[str, Path], tmp_path: Path) -> None:
+    honest = corpus["honest"]
+    chunks = chunk_messages(honest)
+    infos = salvage.scan(honest).chunks
+    topics = sorted({topic for _, _, messages in chunks for topic, _, _ in messages})
+    flipped = tmp_path / "flipped.mcap"
+    flipped.write_bytes(honest.read_bytes())
+    flip_bit(flipped, infos[3].data_offset + infos[3].data_length // 2, 2)
+    with open_bag(flipped) as bag:
+        assert bag.losses(topics, infos[4].start_ns + 1) == []
+        lost = bag.losses(topics)  # verifies the chunks not read yet
+        assert lost == [f"{', '.join(sorted({t for t, _, _ in chunks[3][2]}))}: chunk at byte {infos[3].offset}: "
+                        "chunk CRC mismatch"]
+        assert bag.losses(["/tf_static"]) == []
+    cut = tmp_path / "cut.mcap"  # no summary: what the cut took is anything after the last sound chunk
+    cut.write_bytes(honest.read_bytes()[: infos[5].data_offset + 10])
+    with open_bag(cut) as bag:
+        assert bag.losses(topics, None, infos[4].end_ns) == []
+        lost = bag.losses(topics, infos[4].end_ns)
+        assert len(lost) == 1 and lost[0].startswith(f"{', '.join(topics)}: chunk record at byte {infos[5].offset}")

@@ -38,8 +38,13 @@ MEMORY_MARGIN_MB = 100
 
 
 READS = textwrap.dedent("""
-    import contextlib, io, json, resource, sys
+    import contextlib, io, json, sys
+    from pathlib import Path
     from afford_data.cli import main
+
+    def peak_mb():  # VmHWM: this address space's own; ru_maxrss would count the forking parent's too
+        status = Path("/proc/self/status").read_text().splitlines()
+        return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:")) // 1024
 
     def afford(*args):
         out, err = io.StringIO(), io.StringIO()
@@ -51,7 +56,7 @@ READS = textwrap.dedent("""
     for name, path, dest in json.loads(sys.argv[1]):
         results[name] = {"info": afford("info", path), "doctor": afford("doctor", path),
                          "recover": afford("recover", path, dest),
-                         "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024}
+                         "peak_mb": peak_mb()}
     print(json.dumps(results))
 """)
 """Runs ``afford info``, ``doctor`` and ``recover`` on each file in turn in one process, noting the process's

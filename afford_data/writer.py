@@ -113,9 +113,9 @@ class RecordingWriter:
         self._closed = False
         self._busy = False
         self._deferred: Callable[[], None] | None = None
+        _OPEN.add(self)  # from here on, finish_on_signals can finish it
         for name, data in (metadata or {}).items():
             self.add_metadata(name, data)
-        _OPEN.add(self)
 
     # --- context manager ---------------------------------------------------------------------------
 
@@ -240,10 +240,9 @@ def _check_metadata(name: str, data: Mapping[str, str]) -> None:
 
 @contextmanager
 def finish_on_signals(writer: RecordingWriter | None = None,
-                      signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM), *,
-                      report: Callable[[Path], None] | None = None) -> Iterator[None]:
+                      signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
     """While active, SIGINT/SIGTERM finish ``writer`` (None: every writer open in this process), left as
-    ``.part``, before the process stops; ``report`` is then called with each finished part's path.
+    ``.part``, before the process stops.
 
     After finishing, the previous handler runs (SIGINT: ``KeyboardInterrupt``); a default disposition
     becomes ``SystemExit(128 + signum)``. A signal arriving while a writer is mid-record is handled as
@@ -268,8 +267,6 @@ def finish_on_signals(writer: RecordingWriter | None = None,
             if not open_writer.closed:
                 with suppress(OSError):  # e.g. the disk is full: what reached it stays salvageable
                     open_writer.abort()
-                if report is not None:
-                    report(open_writer.part_path)
         restore()
         handler = previous[signal.Signals(signum)]
         if callable(handler):

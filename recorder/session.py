@@ -88,11 +88,11 @@ def trial_file(index: int) -> str:
 def run_trial(task: TrialTask) -> dict[str, Any]:
     """Record one trial with its protocol's ``record_trial``; returns the trial's summary.
 
-    SIGINT or SIGTERM finish the open file as ``.part`` and say where it is; a full disk raises
+    SIGINT or SIGTERM finish the open file as ``.part`` (with its summary); a full disk raises
     :class:`DiskFull`, leaving the ``.part`` when it holds a sound chunk and removing it otherwise.
     """
     module = importlib.import_module(f"recorder.{task.protocol}")
-    with finish_on_signals(report=_say_unfinished):
+    with finish_on_signals():
         try:
             return dict(module.record_trial(task))
         except OSError as error:
@@ -136,7 +136,11 @@ def run_session(out: Path, protocol: str, config: Mapping[str, Any], trials: int
                 part_path(out / trial_file(index)).unlink(missing_ok=True)
         tasks = [TrialTask(protocol, config, out.name, seed, index, str(out / trial_file(index)),
                            state["provenance"]) for index in range(trials) if index not in done]
-        failures = _record(out, state, done, tasks, protocol, trials, workers, executor, address)
+        try:
+            failures = _record(out, state, done, tasks, protocol, trials, workers, executor, address)
+        except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers are stopped, their files finished
+            _say_unfinished([task for task in tasks if task.index not in done])
+            raise
     if failures and failures[0].startswith(f"{DiskFull.__name__}: "):
         raise RecordingFailed(f"{failures[0].removeprefix(DiskFull.__name__ + ': ')}; the session stopped there, "
                               f"its {len(done)} finished trials are kept: free some space and rerun the same command")
@@ -187,9 +191,23 @@ def _finished_trials(out: Path, state: dict[str, Any], trials: int) -> dict[int,
     return done
 
 
-def _say_unfinished(part: Path) -> None:
-    print(f"{PROG}: interrupted: the unfinished trial is finished as {part} (a rerun records it again)",
-          file=sys.stderr, flush=True)
+def _say_unfinished(tasks: list[TrialTask]) -> None:
+    """One line for each trial of ``tasks`` that an interruption left as ``.part``."""
+    for task in tasks:
+        part = part_path(task.path)
+        if part.exists():
+            state = "finished with its summary" if _finished(part) else "left unfinished"
+            print(f"{PROG}: interrupted: {Path(task.path).name} {state} as {part} (a rerun records it again)",
+                  file=sys.stderr, flush=True)
+
+
+def _finished(part: Path) -> bool:
+    """Whether the recording ``part`` was finished (summary and data end present)."""
+    try:
+        scan = salvage.scan(part)
+    except InputError:
+        return False
+    return scan.summary_ok and scan.data_end_offset is not None
 
 
 def _disk_full(error: BaseException | None) -> bool:

@@ -323,7 +323,7 @@ ANY_WRITER_SCRIPT = textwrap.dedent("""
     import os, signal, sys
     from afford_data import messages as m
     from afford_data.writer import RecordingWriter, finish_on_signals
-    with finish_on_signals(report=lambda part: print("finished", part, flush=True)):
+    with finish_on_signals():
         with RecordingWriter(sys.argv[1]) as writer:  # opened inside: found among the open writers
             for i in range(1000):
                 t = 1_700_000_000_000_000_000 + i * 10_000_000
@@ -334,12 +334,12 @@ ANY_WRITER_SCRIPT = textwrap.dedent("""
 """)
 
 
-def test_signal_finishes_every_open_writer_and_reports_it(tmp_path: Path) -> None:
+def test_signal_finishes_every_open_writer(tmp_path: Path) -> None:
     path = tmp_path / "trial.mcap"
     done = subprocess.run([sys.executable, "-c", ANY_WRITER_SCRIPT, str(path)], capture_output=True, text=True,
                           timeout=60)
     assert done.returncode == 128 + signal.SIGTERM, done.stderr
-    assert done.stdout == f"finished {part_path(path)}\n"
+    assert "not reached" not in done.stdout
     with open_bag(part_path(path)) as bag:
         assert bag.report.complete, bag.report
         assert bag.message_counts == {"/h": 301}

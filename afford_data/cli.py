@@ -152,11 +152,14 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     info.add_argument("path", type=Path, metavar="PATH")
     info.add_argument("--json", action="store_true", help="machine-readable output")
     info.add_argument("--topic-map", type=Path, metavar="MAP", help="preview a bag's topics read through MAP")
+    info.add_argument("--verbose", action="store_true", help="every entry of long listings (e.g. source hashes)")
     info.set_defaults(handler=_info)
 
     doctor = verbs.add_parser("doctor", help="validate a recording, bag, table, split or dataset")
     doctor.add_argument("path", type=Path, metavar="PATH")
     doctor.add_argument("--json", action="store_true", help="machine-readable output")
+    doctor.add_argument("--verbose", action="store_true",
+                        help="every check of every trial (default: a session's passing checks counted per name)")
     doctor.set_defaults(handler=_doctor)
 
     recover = verbs.add_parser("recover", help="salvage a truncated or corrupt recording")
@@ -263,7 +266,8 @@ def _info(args: argparse.Namespace) -> int:
         from afford_data.topicmap import preview
 
         description["topic_map"] = preview(args.path, args.topic_map)
-    print(json.dumps(description, indent=2, default=str) if args.json else _format_description(description))
+    print(json.dumps(description, indent=2, default=str) if args.json
+          else "\n".join(_description_lines(description, 0, args.verbose)))
     if description.get("complete") is False:
         _fail(f"{args.path}: damaged; what was readable is described above (`afford recover` salvages it)")
         return 1
@@ -277,13 +281,37 @@ def _doctor(args: argparse.Namespace) -> int:
     failed = [c for c in checks if not c.ok]
     if args.json:
         print(json.dumps({"path": str(args.path), "ok": not failed,
-                          "checks": [{"name": c.name, "ok": c.ok, "detail": c.detail} for c in checks]},
+                          "checks": [{"name": c.name, "ok": c.ok, "detail": c.detail,
+                                      **({"subject": c.subject} if c.subject else {})} for c in checks]},
                          indent=2))
-    else:
-        for check in checks:
-            print(f"{'ok  ' if check.ok else 'FAIL'}  {check.name}: {check.detail}")
-        print(f"{len(checks) - len(failed)} passed, {len(failed)} failed")
+        return 1 if failed else 0
+    for line in _check_lines(checks, args.verbose):
+        print(line)
+    hidden = "" if args.verbose or all(c.subject is None for c in checks) else " (--verbose lists every check)"
+    print(f"{len(checks) - len(failed)} passed, {len(failed)} failed{hidden}")
     return 1 if failed else 0
+
+
+def _check_lines(checks: list[Any], verbose: bool) -> list[str]:
+    """One line per check; without ``verbose`` the passing checks of many subjects (a session's trials) are
+    counted per check name, and only the failing ones are listed."""
+    def line(check: Any) -> str:
+        return f"{'ok  ' if check.ok else 'FAIL'}  {check.label}: {check.detail}"
+
+    if verbose:
+        return [line(check) for check in checks]
+    lines, groups = [], {}
+    for check in checks:
+        if check.subject is None:
+            lines.append(line(check))
+        else:
+            groups.setdefault(check.name, []).append(check)
+    for name, group in groups.items():
+        passed = sum(check.ok for check in group)
+        lines += [line(check) for check in group if not check.ok]
+        if passed:
+            lines.append(f"ok    {name}: passed for {passed} of {len(group)} trials")
+    return lines
 
 
 def _recover(args: argparse.Namespace) -> int:
@@ -294,20 +322,58 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
-def _format_description(description: dict[str, Any], indent: int = 0) -> str:
-    lines = []
+SUMMARY_ENTRIES = 12
+"""Longer mappings of plain values (a table's source hashes) show their first entries without --verbose."""
+
+
+def _description_lines(mapping: dict[str, Any], indent: int, verbose: bool) -> list[str]:
+    """``info``'s human-readable text: YAML-like, nested mappings and lists indented, strings that hold
+    JSON or YAML (MCAP metadata values, rosbag2's serialized metadata) expanded in place."""
     pad = "  " * indent
-    for key, value in description.items():
-        if isinstance(value, dict):
+    items = [(key, _structured(value)) for key, value in mapping.items()]
+    shown = items
+    if not verbose and len(items) > SUMMARY_ENTRIES and not any(isinstance(v, dict | list) for _, v in items):
+        shown = items[:3]
+    lines = []
+    for key, value in shown:
+        if isinstance(value, dict) and value:
+            lines += [f"{pad}{key}:", *_description_lines(value, indent + 1, verbose)]
+        elif isinstance(value, list) and any(isinstance(_structured(item), dict) for item in value):
             lines.append(f"{pad}{key}:")
-            lines.append(_format_description(value, indent + 1))
-        elif isinstance(value, list) and value and isinstance(value[0], dict):
-            lines.append(f"{pad}{key}:")
-            for item in value:
-                lines.append(f"{pad}  - " + ", ".join(f"{k}={v}" for k, v in item.items()))
+            for item in map(_structured, value):
+                if isinstance(item, dict) and not any(isinstance(_structured(v), dict | list) for v in item.values()):
+                    lines.append(f"{pad}  - " + ", ".join(f"{k}={_text(v)}" for k, v in item.items()))
+                elif isinstance(item, dict):
+                    nested = _description_lines(item, indent + 2, verbose)
+                    lines += [f"{pad}  - {nested[0].lstrip()}", *nested[1:]]
+                else:
+                    lines.append(f"{pad}  - {item}")
+        elif isinstance(value, str) and "\n" in value:
+            lines += [f"{pad}{key}: |", *(f"{pad}  {text}" for text in value.splitlines())]
         else:
-            lines.append(f"{pad}{key}: {value}")
-    return "\n".join(lines)
+            lines.append(f"{pad}{key}: {_text(value)}")
+    if len(shown) < len(items):
+        lines.append(f"{pad}… {len(items) - len(shown)} more ({len(items)} in all; --verbose lists them)")
+    return lines
+
+
+def _text(value: Any) -> str:
+    """A plain value as ``info`` prints it: nothing as ``–``, the empty string and mapping visibly."""
+    return "–" if value is None else repr(value) if value in ("", {}) else str(value)
+
+
+def _structured(value: Any) -> Any:
+    """``value``, or the mapping or list a string value holds as JSON (``{…}``, ``[…]``) or YAML (several
+    lines), so that it prints nested rather than as one long line."""
+    if not isinstance(value, str) or not (value[:1] in "{[" or "\n" in value) or not value:
+        return value
+    import yaml  # a YAML reader is loaded for topic maps anyway; JSON is YAML
+
+    try:
+        parsed = yaml.safe_load(value)
+    except yaml.YAMLError:
+        return value
+    return parsed if isinstance(parsed, dict | list) else value
 
 
 if __name__ == "__main__":

@@ -170,7 +170,11 @@ def describe(path: Path) -> dict[str, Any]:
     if kind == "bag":
         from afford_data import inspect
 
-        return {"kind": "bag", **inspect.describe_bag(path)}
+        description = {"kind": "bag", **inspect.describe_bag(path)}
+        span = description["duration_s"]
+        for topic in description["topics"]:  # mean rate over the recording's span (exact for a topic spanning it)
+            topic["rate_hz"] = round((topic["messages"] - 1) / span, 2) if span and topic["messages"] > 1 else None
+        return description
     from afford_data import table_checks
 
     if kind == "dataset":
@@ -234,7 +238,7 @@ def _check_session(path: Path) -> list[Check]:
                         " (rerun `afford record` to finish them, or `afford recover` to salvage)"))
     rates = _nominal_rates(session)
     for trial in sorted(path.glob("trial-*.mcap")):
-        checks += [Check(f"{trial.name}: {c.name}", c.ok, c.detail) for c in inspect.check_recording(trial, rates)]
+        checks += [Check(c.name, c.ok, c.detail, trial.name) for c in inspect.check_recording(trial, rates)]
     return checks
 
 

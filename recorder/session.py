@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from afford_data import provenance, salvage
 from afford_data.errors import AffordError, InputError
@@ -30,6 +29,7 @@ from afford_data.executors import make_executor
 from afford_data.integrity import verify_recording
 from afford_data.interrupts import sigterm_as_interrupt
 from afford_data.locking import exclusive
+from afford_data.progress import progress
 from afford_data.writer import finish_on_signals, part_path
 from recorder.scene import check_renderer
 
@@ -156,7 +156,7 @@ def _record(out: Path, state: dict[str, Any], done: dict[int, dict[str, Any]], t
     alone: it stops the run)."""
     failures: list[str] = []
     with make_executor(executor, workers=workers, address=address) as pool, \
-            tqdm(total=trials, initial=trials - len(tasks), unit="trial", desc=f"record {protocol}") as bar:
+            progress(trials, f"record {protocol}", initial=trials - len(tasks)) as bar:
         for outcome in pool.imap_unordered(run_trial, tasks):
             task = tasks[outcome.index]
             if outcome.ok:

@@ -102,6 +102,8 @@ def test_a_second_recorder_on_a_directory_is_refused_naming_the_first(contested:
     line = one_error_line(contested["second"])
     assert f"is in use by another afford run (pid {contested['first'].pid})" in line
     assert contested["first"].returncode == 0, contested["first_stderr"]
+    assert "\r" not in contested["first_stderr"]  # redirected: progress as lines, no bar
+    assert "record ridge2009: 2/2 trials (" in contested["first_stderr"]
     out = contested["out"]
     assert sorted(p.name for p in out.iterdir()) == ["session.json", "trial-00000.mcap", "trial-00001.mcap"]
     assert afford("doctor", str(out)).returncode == 0

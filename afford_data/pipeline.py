@@ -131,12 +131,21 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
 
 
 def format_metrics(results: dict[str, Any]) -> str:
-    """The metrics of a results dict as aligned lines: ours (mean ± std) beside the paper's."""
-    lines = []
+    """The metrics of a results dict as aligned lines, ours (mean ± std) beside the paper's: first what a
+    ``--quick`` run measured, online metrics (the closed loop's) marked as such, counts as integers."""
+    from afford_data.closed_loop import TITLES as ONLINE
+
+    lines = [results["note"]] if "note" in results else []
     for name, metric in results.get("metrics", {}).items():
         paper = metric.get("paper")
         paper_text = "—" if paper is None else f"{paper:.4g}"
-        lines.append(f"{name:<28} {metric['mean']:.4f} ± {metric.get('std', 0.0):.4f}   paper {paper_text}")
+        label = f"{name} (online)" if "online" in results and name in ONLINE else name
+        folds = metric.get("folds") or [metric["mean"]]
+        if all(isinstance(value, int) and not isinstance(value, bool) for value in folds):  # a count: k_best
+            ours = f"{round(metric['mean']):<15d}"
+        else:
+            ours = f"{metric['mean']:.4f} ± {metric.get('std', 0.0):.4f}"
+        lines.append(f"{label:<28} {ours}   paper {paper_text}")
     return "\n".join(lines)
 
 

@@ -254,6 +254,8 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
             "grid_search": {k: v for k, v in model(0).classifier.get_params().items() if k != "random_state"},
         },
     }
+    if quick:
+        results["note"] = mar2015_report.quick_note(results)
     out = Path(out)
     write_atomic(out / "results.json", (json.dumps(results, indent=2, allow_nan=False) + "\n").encode())
     figures = mar2015_report.figures(out / "figures", discovery, results)

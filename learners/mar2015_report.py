@@ -102,8 +102,20 @@ def moving_offsets(prototype: list[float], offsets: list[int], goal: float) -> s
     return text.replace("+0", "0").replace("-", "−") if text else "nowhere"
 
 
+def quick_note(results: dict[str, Any]) -> str:
+    """What a ``--quick`` run measured, so that its numbers are not read as a failed reproduction."""
+    config, folds = results["config"], results["folds"]
+    poses = len(folds["leave_one_out"])
+    rows, tested = results["provenance"]["table"]["rows"], sum(fold["n_test"] for fold in folds["prediction"])
+    return (f"Quick run (`--quick`): {rows} trials of {poses} tool-poses; the prediction split tests "
+            f"{tested} trial(s), about {tested / max(1, poses):.2g} per tool-pose; {config['n_rounds']} discovery "
+            f"rounds and at most {config['max_rounds']} {config['n_points']} × {config['n_points']} grid rounds. "
+            "A smoke test of the pipeline, not a reproduction of Table I (420 trials, 1000 rounds).")
+
+
 def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, str]) -> str:
-    """results.md: Table I (and Table II, offline) of the paper beside ours, the folds, the figures."""
+    """results.md: Table I (and Table II, offline) of the paper beside ours, the folds, the figures; a
+    ``--quick`` run says so first."""
     metrics, config, categories = results["metrics"], results["config"], results["categories"]
 
     def cell(name: str, value: float | None) -> str:
@@ -115,6 +127,7 @@ def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, 
 
     lines = [
         "# mar2015: grasp-dependent tool affordances", "",
+        *([f"> **{results['note']}**", ""] if "note" in results else []),
         "Mean ± std (population) over folds; K_best: the most frequent winner, ± the spread of the rounds' winners.",
         "", "| metric | paper | ours |", "|---|---|---|",
     ]

@@ -318,6 +318,8 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
             "learner": {key: list(value) if isinstance(value, tuple) else value for key, value in template.items()},
         },
     }
+    if quick:
+        results["note"] = _quick_note(results)
     out = Path(out)
     write_atomic(out / "results.json", (json.dumps(results, indent=2, allow_nan=False) + "\n").encode())
     overall = Ridge2009AffordanceLearner(random_state=seeds[-1], **overrides).fit(P, R, y)
@@ -421,8 +423,19 @@ def _figures(directory: Path, model: Ridge2009AffordanceLearner, R: np.ndarray, 
     return {key: f"figures/{name}" for key, name in files.items()}
 
 
+def _quick_note(results: dict[str, Any]) -> str:
+    """What a ``--quick`` run measured, so that its numbers are not read as a failed reproduction."""
+    per_object = sorted({fold["n_test"] for fold in results["folds"]})
+    sizes = "–".join(map(str, per_object[:: max(1, len(per_object) - 1)]))
+    return (f"Quick run (`--quick`): {results['provenance']['table']['rows']} pushes, {sizes} per object, so each "
+            f"fold tests {sizes} push(es) of the held-out object; a {len(QUICK['log2_C'])} × "
+            f"{len(QUICK['log2_gamma'])} SVM grid and {QUICK['kmeans_n_init']} k-means restarts. A smoke test of "
+            "the pipeline, not a reproduction of Table 1 (160 pushes, 20 per object, the full grid).")
+
+
 def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
-    """results.md: the paper's Table 1 beside ours, the folds, the figures and what produced them."""
+    """results.md: the paper's Table 1 beside ours, the folds, the figures and what produced them; a
+    ``--quick`` run says so first."""
     metrics = results["metrics"]
 
     def ours(name: str) -> str:
@@ -431,6 +444,7 @@ def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
     lines = [
         "# ridge2009: unsupervised affordances from object properties",
         "",
+        *([f"> **{results['note']}**", ""] if "note" in results else []),
         "Leave-one-object-out cross-validation; mean ± std over folds (population std).",
         "",
         "## Table 1, paper and ours",

@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 
-from afford_data import closed_loop
+from afford_data import closed_loop, pipeline
 
 METRIC_KEYS = {"mean", "std", "paper", "folds"}
 
@@ -23,10 +23,12 @@ def reproduce(protocol: str, out: Path) -> dict[str, Any]:
     result = subprocess.run([sys.executable, "-m", "afford_data.cli", "reproduce", protocol, "--quick", "--out",
                              str(out)], capture_output=True, text=True, timeout=1200, check=False)
     assert result.returncode == 0, result.stderr[-2000:]
-    *metric_lines, last = result.stdout.strip().splitlines()
+    note, *metric_lines, last = result.stdout.strip().splitlines()
     assert last == f"report: {out / 'report' / 'results.md'}"
     results = json.loads((out / "report" / "results.json").read_text())
     assert [line.split()[0] for line in metric_lines] == list(results["metrics"])
+    assert note == results["note"] and note.startswith("Quick run (`--quick`): ")  # not a failed reproduction
+    assert f"\n> **{note}**\n" in (out / "report" / "results.md").read_text().split("## ")[0]
     return results
 
 
@@ -41,7 +43,7 @@ def assert_metrics(results: dict[str, Any], names: set[str]) -> None:
 def assert_published(dataset: Path, split: str) -> None:
     assert (dataset / "features.parquet").is_file()
     assert (dataset / "splits" / f"{split}.json").is_file()
-    assert (dataset / "DATACARD.md").is_file()
+    assert (dataset / "README.md").is_file()
 
 
 def test_reproduce_ridge2009_quick_from_nothing(tmp_path: Path) -> None:
@@ -71,4 +73,17 @@ def test_reproduce_mar2015_quick_ends_with_the_online_experiment(tmp_path: Path)
     assert (out / "report" / closed_loop.FIGURE).is_file()
     dataset = out / "datasets" / "mar2015" / "v1"
     assert_published(dataset, "prediction")
-    assert "--quick --trials-per-pose 3" in (dataset / "DATACARD.md").read_text()
+    assert "--quick --trials-per-pose 3" in (dataset / "README.md").read_text()
+
+
+def test_printed_metrics_mark_online_ones_and_print_counts_as_integers() -> None:
+    results = {"note": "Quick run (`--quick`): …", "online": {}, "metrics": {
+        "prediction_accuracy": {"mean": 0.75, "std": 0.25, "paper": 0.819, "folds": [0.5, 1.0]},
+        "k_best": {"mean": 5.0, "std": 0.8, "paper": 3, "folds": [5]},
+        "goal_accuracy": {"mean": 0.8, "std": 0.1, "paper": 0.8651, "folds": [0.7, 0.9]},
+    }}
+    note, accuracy, k_best, online = pipeline.format_metrics(results).splitlines()
+    assert note == results["note"]
+    assert accuracy.split() == ["prediction_accuracy", "0.7500", "±", "0.2500", "paper", "0.819"]
+    assert k_best.split() == ["k_best", "5", "paper", "3"]
+    assert online.split()[:2] == ["goal_accuracy", "(online)"]

@@ -71,6 +71,8 @@ def check_recording(path: str | Path, nominal_rates: dict[str, float] | None = N
         checks.append(_schema_check(bag))
         checks += _message_checks(bag, nominal_rates or {})
         report = bag.report
+        checks.append(Check("messages decode", not report.undecoded,
+                            "; ".join(report.undecoded_lines()) or "every message read decodes"))
         checks.append(Check("readable", report.complete,
                             "every record is sound" if report.complete else
                             f"skipped {report.skipped_chunks} chunks, {report.skipped_bytes} bytes: {report.reason}"))

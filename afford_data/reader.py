@@ -15,7 +15,7 @@ import itertools
 import struct
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 from typing import Any, BinaryIO, Self
@@ -52,6 +52,15 @@ class ReadReport:
     skipped_chunks: int = 0
     skipped_bytes: int = 0
     reason: str = ""
+    undecoded: dict[str, tuple[int, str]] = field(default_factory=dict)
+    """``{topic: (messages skipped because they do not decode, the first one's reason)}`` (the file is
+    sound; ``complete`` is about the file)."""
+
+    def undecoded_lines(self, topics: Iterable[str] | None = None) -> list[str]:
+        """One ``"topic: N messages do not decode (first: why)"`` per topic of ``topics`` (default all)."""
+        wanted = set(self.undecoded) if topics is None else set(topics)
+        return [f"{topic}: {count} message{'s' * (count > 1)} do{'es' * (count == 1)} not decode (first: {why})"
+                for topic, (count, why) in sorted(self.undecoded.items()) if topic in wanted]
 
 
 class Bag(ABC):
@@ -66,6 +75,7 @@ class Bag(ABC):
         self._raw = {name: raw for raw, name in self._names.items()}
         self.topics: dict[str, str] = {self._names[raw]: typename for raw, typename in raw_topics.items()}
         """``{topic: typename}`` of every topic in the bag."""
+        self._undecoded: dict[str, tuple[int, str]] = {}
 
     @property
     @abstractmethod
@@ -80,7 +90,7 @@ class Bag(ABC):
     @property
     def report(self) -> ReadReport:
         """What was skipped so far (final once a full pass over :meth:`messages` is done)."""
-        return ReadReport()
+        return ReadReport(undecoded=dict(self._undecoded))
 
     def undecodable(self, topic: str) -> str:
         """Why messages on ``topic`` cannot be decoded, or ``""`` when they can."""
@@ -88,8 +98,15 @@ class Bag(ABC):
 
     def losses(self, topics: Iterable[str], start_ns: int | None = None, end_ns: int | None = None) -> list[str]:
         """``"topics: why"`` for each damaged part of the bag that may have held messages on ``topics``
-        logged in ``[start_ns, end_ns)``; empty when none did. (rosbags raises on damage instead.)"""
-        return []
+        logged in ``[start_ns, end_ns)``, then one line per topic of ``topics`` whose messages read so far
+        did not all decode; empty when none. (rosbags raises on damage instead.)"""
+        return self.report.undecoded_lines(topics)
+
+    def _skip_undecodable(self, raw_topic: str, log_time: int, exc: BaseException) -> None:
+        """Count a message that does not decode (it is skipped, not the whole read)."""
+        topic = self._names[raw_topic]
+        count, why = self._undecoded.get(topic, (0, f"at {log_time} ns: {_first_line(exc)}"))
+        self._undecoded[topic] = (count + 1, why)
 
     @property
     def metadata(self) -> list[tuple[str, dict[str, str]]]:
@@ -281,6 +298,7 @@ class McapBag(Bag):
             skipped_chunks=skipped + len(self._bad),
             skipped_bytes=sum(d.length for d in scan.damage) + sum(n for n, _ in self._bad.values()),
             reason="; ".join(reasons),
+            undecoded=dict(self._undecoded),
         )
 
     def close(self) -> None:
@@ -295,6 +313,7 @@ class McapBag(Bag):
         times and channels come from the summary's chunk index, else from its header and message indexes;
         a region that did not parse, without a summary, lies between the sound chunks around it (the writer
         writes in log-time order) and may have held any topic."""
+        topics = list(topics)
         raws = {self._raw[topic] for topic in topics if topic in self._raw}
         wanted = {cid for cid, raw in self._channel_topics.items() if raw in raws}
         low = start_ns if start_ns is not None else 0
@@ -307,7 +326,7 @@ class McapBag(Bag):
                           if channels is None or cid in channels})
             if hit and last >= low and first < high:
                 lines.append(f"{', '.join(hit)}: {why}")
-        return lines
+        return lines + self.report.undecoded_lines(topics)
 
     def _verify(self, chunks: Iterable[salvage.ChunkInfo]) -> None:
         """Load (and split into records) each of ``chunks`` not yet known sound or damaged."""
@@ -435,8 +454,8 @@ class McapBag(Bag):
             try:
                 message = decoders[channel_id](data)
             except _DECODE_ERRORS as exc:
-                raise InputError(f"{self.path}: message on {topic} at {log_time} ns does not decode: "
-                                 f"{_first_line(exc)}") from None
+                self._skip_undecodable(topic, log_time, exc)
+                continue
             yield topic, log_time, message
 
     def raw_messages(self, channel_ids: set[int] | None = None, start_ns: int | None = None,
@@ -585,8 +604,8 @@ class RosbagsBag(Bag):
             try:
                 message = self._decoders[connection.id](data)
             except _DECODE_ERRORS as exc:
-                raise InputError(f"{self.path}: message on {connection.topic} at {log_time} ns does not "
-                                 f"decode: {_first_line(exc)}") from None
+                self._skip_undecodable(connection.topic, log_time, exc)
+                continue
             yield connection.topic, log_time, message
 
 

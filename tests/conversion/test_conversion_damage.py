@@ -1,12 +1,15 @@
 """A trial whose required topics lost messages to a damaged chunk fails (or, with ``allow_failures``, is left
-out and listed), even where the converter's own checks cannot see the loss: video frames lost at the end."""
+out and listed), even where the converter's own checks cannot see the loss: video frames lost at the end. An
+undecodable message fails only a trial that needs its topic."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from mcap.writer import Writer
+
 from afford_data import salvage
-from afford_data.reader import open_bag
+from afford_data.reader import McapBag, open_bag
 from afford_data.tables import read_table
 from afford_data.writer import RecordingWriter
 from converters import ridge2009
@@ -49,3 +52,32 @@ def test_a_trial_that_lost_its_last_video_frames_fails(synthetic_trial, tmp_path
     allowed = ridge2009.convert([inputs], tmp_path / "allowed.parquet", allow_failures=True)
     assert allowed.exit_code == 0 and [f.source for f in allowed.failures] == ["inputs/trial-00002.mcap"]
     assert len(read_table(tmp_path / "allowed.parquet")) == 1
+
+
+def with_one_message_cut(source: Path, target: Path, topic: str) -> Path:
+    """``source`` copied byte for byte, but its first message on ``topic`` cut to 8 bytes (it no longer decodes)."""
+    with McapBag(source, None) as bag, open(target, "wb") as stream:
+        writer = Writer(stream)
+        writer.start("ros2", "test")
+        scan = bag.scan
+        schemas = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in scan.schemas.items()}
+        channels = {cid: writer.register_channel(c.topic, c.message_encoding, schemas[c.schema_id], c.metadata)
+                    for cid, c in scan.channels.items()}
+        cut = False
+        for channel_id, sequence, log_time, publish_time, data in bag.raw_messages():
+            if not cut and scan.channels[channel_id].topic == topic:
+                data, cut = data[:8], True
+            writer.add_message(channels[channel_id], log_time, bytes(data), publish_time, sequence)
+        writer.finish()
+    return target
+
+
+def test_an_undecodable_message_fails_only_a_trial_that_needs_its_topic(synthetic_trial, tmp_path: Path) -> None:
+    synthetic_trial(tmp_path / "raw.mcap", "box", seed=3)
+    inputs = tmp_path / "inputs"
+    inputs.mkdir()
+    with_one_message_cut(tmp_path / "raw.mcap", inputs / "truth-cut.mcap", "/groundtruth/camera/color/mask")
+    with_one_message_cut(tmp_path / "raw.mcap", inputs / "info-cut.mcap", "/camera/color/camera_info")
+    summary = ridge2009.convert([inputs], tmp_path / "table.parquet")
+    assert summary.converted == 1 and [f.source for f in summary.failures] == ["inputs/info-cut.mcap"]
+    assert "/camera/color/camera_info: 1 message does not decode" in summary.failures[0].reason

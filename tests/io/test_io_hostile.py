@@ -25,10 +25,12 @@ from iohelpers import (
     write_with_bomb,
     zstd_bomb,
 )
+from mcap.writer import Writer
 
 from afford_data import cli, salvage
+from afford_data import messages as m
 from afford_data.errors import InputError
-from afford_data.inspect import describe_bag
+from afford_data.inspect import check_recording, describe_bag
 from afford_data.reader import open_bag
 
 BOMB = 1 << 30
@@ -215,3 +217,30 @@ def test_losses_name_the_topics_and_span_of_what_damage_took(corpus: dict[str, P
         assert bag.losses(topics, None, infos[4].end_ns) == []
         lost = bag.losses(topics, infos[4].end_ns)
         assert len(lost) == 1 and lost[0].startswith(f"{', '.join(topics)}: chunk record at byte {infos[5].offset}")
+
+
+def test_an_undecodable_message_is_skipped_and_counted(tmp_path: Path) -> None:
+    items = trial_messages(frames=6)
+    bad = next(i for i, (topic, _, _) in enumerate(items) if topic == "/joint_states")
+    path = tmp_path / "one-bad.mcap"
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start("ros2", "test")
+        schemas: dict[str, int] = {}
+        channels: dict[str, int] = {}
+        for i, (topic, t, message) in enumerate(items):
+            name = message.__msgtype__
+            schemas.setdefault(name, writer.register_schema(name, "ros2msg", m.msgdef(name).encode()))
+            channels.setdefault(topic, writer.register_channel(topic, "cdr", schemas[name]))
+            data = m.serialize(message)
+            writer.add_message(channels[topic], t, data[:9] if i == bad else data, t)
+        writer.finish()
+    with open_bag(path) as bag:
+        got = sorted((topic, t) for topic, t, _ in bag.messages())
+        assert got == sorted((topic, t) for i, (topic, t, _) in enumerate(items) if i != bad)
+        assert bag.report.undecoded["/joint_states"][0] == 1 and bag.report.complete
+        lost = bag.losses(["/joint_states", "/tf_static"])
+        assert len(lost) == 1 and lost[0].startswith("/joint_states: 1 message does not decode (first: at "), lost
+        assert bag.losses(["/tf_static"]) == []
+    failed = {check.name: check.detail for check in check_recording(path) if not check.ok}
+    assert "/joint_states: 1 message does not decode" in failed["messages decode"], failed

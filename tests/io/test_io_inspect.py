@@ -65,7 +65,7 @@ def test_good_recording_passes_every_check(good: Path) -> None:
     assert failing(checks) == {}
     assert {c.name for c in checks} == {"magic", "chunk CRCs", "data section CRC", "summary", "schemas",
                                         "log time order", "rate gaps", "depth encoding", "depth range",
-                                        "header stamps", "readable"}
+                                        "header stamps", "messages decode", "readable"}
 
 
 def test_truncated_recording_fails_structure_checks(good: Path, tmp_path: Path) -> None:

@@ -28,6 +28,11 @@ IMAGE_ENCODINGS: dict[str, tuple[np.dtype, int]] = {
     "32FC1": (np.dtype(np.float32), 1),
 }
 DEPTH_ENCODINGS = ("16UC1", "32FC1")
+IMAGE_CODECS = ("raw", "png", "jpeg")
+"""How a camera image may be stored: ``sensor_msgs/Image`` (raw) or ``sensor_msgs/CompressedImage``."""
+JPEG_QUALITY = 90
+PNG_COMPRESSION = 1
+"""zlib level of PNG images: the fastest; the chunks' zstd compresses little further either way."""
 
 
 class MessageError(ValueError):
@@ -126,6 +131,30 @@ def image_from_array(array: np.ndarray, encoding: str, time_ns: int, frame_id: s
         step=width * channels * dtype.itemsize,
         data=array.reshape(-1).view(np.uint8),
     )
+
+
+def image_message(array: np.ndarray, encoding: str, time_ns: int, frame_id: str, codec: str = "raw") -> Any:
+    """An ``Image`` of ``array`` (``codec`` raw), or a ``CompressedImage`` of it as PNG (lossless) or JPEG
+    (quality :data:`JPEG_QUALITY`), whose ``format`` says both as ``image_transport`` does
+    (``"rgb8; jpeg compressed bgr8"``). Compressed images must be 8-bit colour or intensity."""
+    if codec == "raw":
+        return image_from_array(array, encoding, time_ns, frame_id)
+    if codec not in IMAGE_CODECS:
+        raise MessageError(f"image codec must be one of {', '.join(IMAGE_CODECS)}, got {codec!r}")
+    if encoding not in ("rgb8", "mono8") or array.dtype != np.uint8:
+        raise MessageError(f"only rgb8 and mono8 images are compressed, not {encoding} ({array.dtype})")
+    import cv2  # only compressing processes pay for it
+
+    pixels = cv2.cvtColor(array, cv2.COLOR_RGB2BGR) if encoding == "rgb8" else array
+    stored = "bgr8" if encoding == "rgb8" else "mono8"
+    options = ([cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY] if codec == "jpeg"
+               else [cv2.IMWRITE_PNG_COMPRESSION, PNG_COMPRESSION])
+    ok, data = cv2.imencode(".jpg" if codec == "jpeg" else ".png", pixels, options)
+    if not ok:
+        raise MessageError(f"{codec} encoding of a {array.shape} {encoding} image failed")
+    return msg_class("sensor_msgs/msg/CompressedImage")(header=header(time_ns, frame_id),
+                                                        format=f"{encoding}; {codec} compressed {stored}",
+                                                        data=data.reshape(-1))
 
 
 def array_from_image(message: Any) -> np.ndarray:

@@ -25,6 +25,7 @@ from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from afford_data import __version__, messages
 from afford_data.sink import FileSink
+from afford_data.write_queue import WriteQueue
 
 Compression = Literal["zstd", "lz4", "none"]
 COMPRESSIONS: dict[str, CompressionType] = {
@@ -91,6 +92,7 @@ class RecordingWriter:
         metadata: Mapping[str, Mapping[str, str]] | None = None,
         flush_interval_ns: int = FLUSH_INTERVAL_NS,
         fsync: bool = True,
+        queue_size: int = 0,
     ) -> None:
         if compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
@@ -113,6 +115,9 @@ class RecordingWriter:
         self._closed = False
         self._busy = False
         self._deferred: Callable[[], None] | None = None
+        # queue_size > 0: messages are serialised, compressed and written on a thread of their own, at most
+        # queue_size waiting (afford_data.write_queue); flush, close and abort drain it first.
+        self._queue = WriteQueue(self._add, queue_size, name=f"write {self.path.name}") if queue_size else None
         _OPEN.add(self)  # from here on, finish_on_signals can finish it
         for name, data in (metadata or {}).items():
             self.add_metadata(name, data)
@@ -143,35 +148,48 @@ class RecordingWriter:
         if log_time_ns <= 0:
             raise ValueError(f"log time must be positive nanoseconds, got {log_time_ns}")
         with self._critical():
-            channel_id = self._channel(topic, typename)
-            # serialize_cdr returns a memoryview over one fresh buffer; mcap copies it into the chunk, so
-            # there is no second copy (messages.serialize would add one via bytes()).
-            try:
-                data = messages.typestore().serialize_cdr(message, typename)
-            except (struct.error, AttributeError, TypeError, ValueError, KeyError) as exc:
-                raise ValueError(f"cannot serialise {typename} for {topic}: {exc}") from None
-            self._mcap.add_message(channel_id, log_time_ns, data,
-                                   publish_time_ns if publish_time_ns is not None else log_time_ns)
-            if self._unflushed_since is None:
-                self._unflushed_since = log_time_ns
-            elif log_time_ns - self._unflushed_since >= self._flush_interval_ns:
-                self._flush()
+            if self._queue is not None:
+                self._queue.put((topic, message, log_time_ns, typename, publish_time_ns))
+            else:
+                self._add((topic, message, log_time_ns, typename, publish_time_ns))
+
+    def _add(self, item: tuple[str, Any, int, str, int | None]) -> None:
+        topic, message, log_time_ns, typename, publish_time_ns = item
+        channel_id = self._channel(topic, typename)
+        # serialize_cdr returns a memoryview over one fresh buffer; mcap copies it into the chunk, so
+        # there is no second copy (messages.serialize would add one via bytes()).
+        try:
+            data = messages.typestore().serialize_cdr(message, typename)
+        except (struct.error, AttributeError, TypeError, ValueError, KeyError) as exc:
+            raise ValueError(f"cannot serialise {typename} for {topic}: {exc}") from None
+        self._mcap.add_message(channel_id, log_time_ns, data,
+                               publish_time_ns if publish_time_ns is not None else log_time_ns)
+        if self._unflushed_since is None:
+            self._unflushed_since = log_time_ns
+        elif log_time_ns - self._unflushed_since >= self._flush_interval_ns:
+            self._flush()
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Write an MCAP metadata record ``name`` holding string keys and values."""
         _check_metadata(name, data)
         with self._critical():
+            if self._queue is not None:
+                self._queue.drain()
             self._mcap.add_metadata(name, dict(data))
 
     def flush(self) -> None:
         """End the open chunk and push everything written so far to disk."""
         with self._critical():
+            if self._queue is not None:
+                self._queue.drain()
             self._flush()
 
     def close(self) -> Path:
         """Finish the file and rename it to :attr:`path`; returns that path."""
         with self._critical():
-            self._finish()
+            error = self._finish()
+            if error is not None:  # a message the queue could not write: the file stays a .part
+                raise error
             os.replace(self.part_path, self.path)
         return self.path
 
@@ -220,16 +238,19 @@ class RecordingWriter:
         self._sink.sync()
         self._unflushed_since = None
 
-    def _finish(self) -> None:
+    def _finish(self) -> BaseException | None:
+        """Finish the file (the queue's messages first); returns the error the queue met, if any."""
         self._closed = True
         _OPEN.discard(self)
         try:
+            error = self._queue.close() if self._queue is not None else None
             self._mcap.flush()
             data_end, crc = self._sink.tell(), self._sink.crc()
             self._mcap.finish()
             self._sink.patch(data_end + _DATA_END_CRC_OFFSET, struct.pack("<I", crc))
         finally:
             self._sink.close()
+        return error
 
 
 def _check_metadata(name: str, data: Mapping[str, str]) -> None:

@@ -70,11 +70,12 @@ import sapien
 
 from afford_data import messages
 from afford_data.errors import InputError
+from afford_data.write_queue import RECORDING_QUEUE_SIZE
 from afford_data.writer import RecordingWriter
 from recorder import objects, tools
 from recorder.episode import Episode, Observer
 from recorder.hand import Hand
-from recorder.scene import Stage, StageSpec
+from recorder.scene import DEFAULT_RENDER, Stage, StageSpec, add_render_arguments, check_image_codec, render_preset
 from recorder.sensors import Camera, CameraSpec
 from recorder.session import TrialTask, parse_resolution, record_protocol_session
 
@@ -117,7 +118,8 @@ class Config:
     """What a session varies: tools, poses, trials per tool-pose, image size, pull speed (m/s), and the two
     noises of a trial: ``grasp_turn_deg``, the sigma (degrees) of how far each hand-over turns the tool about
     its handle away from the grasp's nominal orientation (0: every trial holds it exactly; the tooltip stays
-    put either way), and ``tracker_noise``, the sigma (m) of the cube position each approach aims at."""
+    put either way), and ``tracker_noise``, the sigma (m) of the cube position each approach aims at; and the
+    render preset and how the eye's images are stored."""
 
     tools: tuple[str, ...] = TOOL_NAMES
     poses: tuple[str, ...] = POSE_NAMES
@@ -127,6 +129,8 @@ class Config:
     compression: str = "zstd"
     grasp_turn_deg: float = 0.0
     tracker_noise: float = TRACKER_NOISE
+    render: str = DEFAULT_RENDER
+    image_codec: str = "raw"
 
     @property
     def tool_poses(self) -> list[tuple[str, str]]:
@@ -175,6 +179,8 @@ class Config:
             raise InputError(f"--grasp-turn must be between 0 and 45 degrees, got {self.grasp_turn_deg}")
         if not 0.0 <= self.tracker_noise <= 0.03:
             raise InputError(f"--tracker-noise must be between 0 and 0.03 m, got {self.tracker_noise}")
+        render_preset(self.render)
+        check_image_codec(self.image_codec)
         return self
 
 
@@ -201,12 +207,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="sigma of each hand-over's turn of the tool about its handle (default 0)")
     group.add_argument("--tracker-noise", type=float, metavar="M",
                        help=f"sigma of the cube position each approach aims at (default {TRACKER_NOISE})")
+    add_render_arguments(group)
 
 
 def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None,
                 poses: str | Sequence[str] | None = None, trials_per_pose: int | None = None,
                 resolution: str | tuple[int, int] | None = None, pull_speed: float | None = None,
-                grasp_turn: float | None = None, tracker_noise: float | None = None) -> Config:
+                grasp_turn: float | None = None, tracker_noise: float | None = None, render: str | None = None,
+                image_codec: str | None = None) -> Config:
     """The session config from the protocol options (None = the default, or the --quick default)."""
     config = QUICK if quick else DEFAULT
     changes: dict[str, Any] = {}
@@ -224,6 +232,10 @@ def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None
         changes["grasp_turn_deg"] = float(grasp_turn)
     if tracker_noise is not None:
         changes["tracker_noise"] = float(tracker_noise)
+    if render is not None:
+        changes["render"] = render
+    if image_codec is not None:
+        changes["image_codec"] = image_codec
     return replace(config, **changes).validate()
 
 
@@ -256,7 +268,8 @@ class Unobserved:
 def eye_camera(config: Config) -> CameraSpec:
     """The robot's left eye, in its head at the near edge of the table, looking at the workspace."""
     width, height = config.resolution
-    return CameraSpec("eye", FRAMES["eye"], width, height, fovx_deg=FOVX_DEG, eye=EYE, target=TABLE_GAZE)
+    return CameraSpec("eye", FRAMES["eye"], width, height, fovx_deg=FOVX_DEG, eye=EYE, target=TABLE_GAZE,
+                      depth=False)
 
 
 class Trial(Episode):
@@ -267,7 +280,7 @@ class Trial(Episode):
         self.tool = tools.get(tool)
         self.pose = pose
         self.rng = np.random.default_rng(seed)
-        self.stage = Stage(StageSpec(), render=render)
+        self.stage = Stage(StageSpec(), render=render, preset=render_preset(config.render))
         self.cube_spec = cube_spec()
         self.cube = objects.build(self.stage.scene, self.cube_spec, render=render)
         self.cube_body = objects.body_of(self.cube)
@@ -457,6 +470,7 @@ class McapLog:
         if rate % STATE_RATE:
             raise InputError(f"state rate {STATE_RATE} Hz must divide the physics rate {rate} Hz")
         self.state_every = rate // STATE_RATE
+        self.codec = trial.config.image_codec
         self.images = 0
 
     def event(self, trial: Trial, phase: str) -> None:
@@ -499,7 +513,7 @@ class McapLog:
         assert eye is not None, "a recorded trial renders"
         eye.capture()
         write("/tf", messages.tf_message([self._hand_transform(trial, now), eye.transform(now)]), now)
-        write("/camera/left/image_raw", messages.image_from_array(eye.rgb(), "rgb8", now, frame), now)
+        write("/camera/left/image_raw", messages.image_message(eye.rgb(), "rgb8", now, frame, self.codec), now)
         write("/camera/left/camera_info", eye.camera_info(now), now)
         write("/groundtruth/camera/left/mask", messages.image_from_array(eye.mask(subject), "mono8", now, frame),
               now)
@@ -532,7 +546,9 @@ def record_trial(task: TrialTask) -> dict[str, Any]:
     config = Config.from_json(dict(task.config))
     tool, pose, repetition = config.trial(task.index)
     trial = Trial(config, tool, pose, task.seed)
-    with RecordingWriter(task.path, compression=config.compression, metadata=task.metadata()) as writer:
+    metadata = {**task.metadata(), "render": render_preset(config.render).metadata()}
+    with RecordingWriter(task.path, compression=config.compression, metadata=metadata,
+                         queue_size=RECORDING_QUEUE_SIZE) as writer:
         log = McapLog(writer, task, trial)
         trial.run(log)
     return {"tool": tool, "pose": pose, "repetition": repetition, "seed": task.seed, "images": log.images,

@@ -57,11 +57,20 @@ import numpy as np
 
 from afford_data import messages
 from afford_data.errors import InputError
+from afford_data.write_queue import RECORDING_QUEUE_SIZE
 from afford_data.writer import RecordingWriter
 from recorder import objects
 from recorder.arm import Arm
 from recorder.episode import Episode, Observer
-from recorder.scene import Stage, StageSpec, placement
+from recorder.scene import (
+    DEFAULT_RENDER,
+    Stage,
+    StageSpec,
+    add_render_arguments,
+    check_image_codec,
+    placement,
+    render_preset,
+)
 from recorder.sensors import Camera, CameraSpec, DepthNoise
 from recorder.session import TrialTask, parse_resolution, record_protocol_session
 
@@ -90,7 +99,7 @@ FRAMES = {"stereo": "stereo_optical", "front": "camera_color_optical", "table": 
 @dataclass(frozen=True)
 class Config:
     """What a session varies: objects, pushes per object, video rate and size, stereo size, depth noise,
-    push speed (m/s) and the time limit after the push (s)."""
+    push speed (m/s), the time limit after the push (s), the render preset and how the video is stored."""
 
     objects: tuple[str, ...] = tuple(AFFORDANCES)
     pushes: int = 20
@@ -101,6 +110,8 @@ class Config:
     push_speed: float = 0.15
     time_limit: float = 6.0
     compression: str = "zstd"
+    render: str = DEFAULT_RENDER
+    image_codec: str = "raw"
 
     @property
     def trials(self) -> int:
@@ -142,6 +153,8 @@ class Config:
             raise InputError(f"--push-speed must be between 0.02 and 0.5 m/s, got {self.push_speed}")
         if not 0.5 <= self.time_limit <= 60:
             raise InputError(f"--time-limit must be between 0.5 and 60 s, got {self.time_limit}")
+        render_preset(self.render)
+        check_image_codec(self.image_codec)
         return self
 
 
@@ -166,12 +179,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--push-speed", type=float, metavar="M/S", help="push speed in m/s (default 0.15)")
     group.add_argument("--time-limit", type=float, metavar="S",
                        help="seconds after the push to wait for the object to rest (default 6)")
+    add_render_arguments(group)
 
 
 def make_config(*, quick: bool = False, objects: str | Sequence[str] | None = None, pushes: int | None = None,
                 fps: int | None = None, resolution: str | tuple[int, int] | None = None,
                 depth_noise: str | bool | None = None, push_speed: float | None = None,
-                time_limit: float | None = None) -> Config:
+                time_limit: float | None = None, render: str | None = None,
+                image_codec: str | None = None) -> Config:
     """The session config from the protocol options (None = the default, or the --quick default)."""
     config = QUICK if quick else DEFAULT
     changes: dict[str, Any] = {}
@@ -191,6 +206,10 @@ def make_config(*, quick: bool = False, objects: str | Sequence[str] | None = No
         changes["push_speed"] = float(push_speed)
     if time_limit is not None:
         changes["time_limit"] = float(time_limit)
+    if render is not None:
+        changes["render"] = render
+    if image_codec is not None:
+        changes["image_codec"] = image_codec
     return replace(config, **changes).validate()
 
 
@@ -223,7 +242,7 @@ def front_camera(config: Config) -> CameraSpec:
     """The Flea-like colour video camera: in front of the workspace (+x), looking down along -x."""
     width, height = config.resolution
     return CameraSpec("front", FRAMES["front"], width, height, fovx_deg=55.0, eye=(1.05, 0.0, 0.80),
-                      target=(0.15, 0.0, 0.0), mode="rgb8")
+                      target=(0.15, 0.0, 0.0), mode="rgb8", depth=False)
 
 
 class Push(Episode):
@@ -233,7 +252,7 @@ class Push(Episode):
         self.config = config
         self.spec = objects.get(object_id)
         self.rng = np.random.default_rng(seed)
-        self.stage = Stage(StageSpec(), render=render)
+        self.stage = Stage(StageSpec(), render=render, preset=render_preset(config.render))
         self.arm = Arm(self.stage, ARM_BASE)
         # Centred at the start position, a hair above the table so it settles onto it.
         start = (*OBJECT_START, self.spec.rest_height + 0.0005)
@@ -306,6 +325,7 @@ class McapLog:
         self.video = False
         self.frames = 0
         self.noise = STEREO_NOISE if push.config.depth_noise else DepthNoise()
+        self.codec = push.config.image_codec
 
     def event(self, push: Push, phase: str) -> None:
         now = push.stage.time_ns
@@ -368,7 +388,7 @@ class McapLog:
         camera, frame = push.front, FRAMES["front"]
         camera.capture()
         write = self.writer.write
-        write("/camera/color/image_raw", messages.image_from_array(camera.image(), "rgb8", now, frame), now)
+        write("/camera/color/image_raw", messages.image_message(camera.image(), "rgb8", now, frame, self.codec), now)
         write("/camera/color/camera_info", camera.camera_info(now), now)
         write("/groundtruth/camera/color/mask",
               messages.image_from_array(camera.mask(push.object), "mono8", now, frame), now)
@@ -389,7 +409,9 @@ def record_trial(task: TrialTask) -> dict[str, Any]:
     config = Config.from_json(dict(task.config))
     object_id, push_index = config.trial(task.index)
     push = Push(config, object_id, task.seed)
-    with RecordingWriter(task.path, compression=config.compression, metadata=task.metadata()) as writer:
+    metadata = {**task.metadata(), "render": render_preset(config.render).metadata()}
+    with RecordingWriter(task.path, compression=config.compression, metadata=metadata,
+                         queue_size=RECORDING_QUEUE_SIZE) as writer:
         log = McapLog(writer, task, push)
         push.run(log)
     return {"object": object_id, "push": push_index, "seed": task.seed, "video_frames": log.frames,

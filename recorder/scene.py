@@ -7,14 +7,18 @@ the workspace centre on the table surface, x along the push direction (see docs/
 
 from __future__ import annotations
 
+import argparse
+import json
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import sapien
 
-from afford_data.errors import AffordError
+from afford_data import messages
+from afford_data.errors import AffordError, InputError
 from afford_data.messages import NANOSECONDS
 from recorder import objects
 
@@ -27,6 +31,66 @@ INSTALL_HINT = ("install Mesa's lavapipe Vulkan driver (Debian 13: `apt-get inst
 
 class RenderUnavailable(AffordError):
     """SAPIEN found no Vulkan device to render with."""
+
+
+@dataclass(frozen=True)
+class RenderPreset:
+    """How a stage renders, named by what it trades: the SAPIEN shader of the cameras that give colour and
+    masks (``colour_shader``), of those that also measure depth (``depth_shader``), and whether the sun
+    casts shadows. ``minimal`` shades in one forward pass and reads position and segmentation back as one
+    picture (positions in whole millimetres); ``default`` is SAPIEN's deferred pipeline (float positions).
+    """
+
+    name: str
+    colour_shader: str
+    depth_shader: str
+    shadows: bool
+
+    def metadata(self) -> dict[str, str]:
+        """The preset as the trial's ``render`` metadata record (MCAP metadata values are strings)."""
+        return {key: json.dumps(value) if isinstance(value, bool) else str(value)
+                for key, value in asdict(self).items()}
+
+
+RENDER_PRESETS: dict[str, RenderPreset] = {
+    # The protocols' perception: shadows on (the tracker sees the object's shadow on the table), float depth
+    # for the range camera; colour cameras on the minimal shader, whose colour and masks match the default
+    # shader's (bench/bench_record.py measures the converter's accuracy for each preset).
+    "paper": RenderPreset("paper", colour_shader="minimal", depth_shader="default", shadows=True),
+    # Half the work a frame: no shadow pass, every camera on the minimal shader (depth in whole millimetres).
+    "fast": RenderPreset("fast", colour_shader="minimal", depth_shader="minimal", shadows=False),
+}
+DEFAULT_RENDER = "paper"
+
+
+def render_preset(name: str) -> RenderPreset:
+    """The preset called ``name``, or InputError listing the presets."""
+    try:
+        return RENDER_PRESETS[name]
+    except KeyError:
+        raise InputError(f"--render must be one of {', '.join(RENDER_PRESETS)}, got {name!r}") from None
+
+
+def add_render_arguments(group: argparse._ArgumentGroup) -> None:
+    """The ``--render`` and ``--image-codec`` options every protocol's recorder takes."""
+    group.add_argument("--render", choices=tuple(RENDER_PRESETS),
+                       help=f"render preset (default {DEFAULT_RENDER}: shadows, float depth; fast: no shadows, "
+                            "minimal shader, depth in whole mm)")
+    group.add_argument("--image-codec", choices=messages.IMAGE_CODECS,
+                       help="how the colour video is stored: raw sensor_msgs/Image (default), or "
+                            "sensor_msgs/CompressedImage as lossless png or jpeg (quality 90); depth and masks "
+                            "stay raw")
+
+
+def check_image_codec(codec: str) -> None:
+    """InputError unless ``codec`` is one of :data:`afford_data.messages.IMAGE_CODECS`."""
+    if codec not in messages.IMAGE_CODECS:
+        raise InputError(f"--image-codec must be one of {', '.join(messages.IMAGE_CODECS)}, got {codec!r}")
+
+
+def shader_dir(name: str) -> str:
+    """The directory of SAPIEN's camera shader ``name`` (``default``, ``minimal``, ...)."""
+    return str(Path(sapien.__file__).parent / "vulkan_shader" / name)
 
 
 @dataclass(frozen=True)
@@ -93,10 +157,13 @@ class Stage:
     """A scene with table, floor and lights; :meth:`step` advances physics and the simulated clock.
 
     ``render=False`` builds physics only (no Vulkan needed); bodies must then be built without visuals.
+    ``preset`` chooses the cameras' shaders and the shadows (:data:`RENDER_PRESETS`; the spec's ``shadows``
+    and the preset's must both be on for the sun to cast them).
     Callables in :attr:`before_step` run before every physics step (e.g. rolling resistance, arm drives).
     """
 
-    def __init__(self, spec: StageSpec = StageSpec(), *, render: bool = True) -> None:
+    def __init__(self, spec: StageSpec = StageSpec(), *, render: bool = True,
+                 preset: RenderPreset = RENDER_PRESETS[DEFAULT_RENDER]) -> None:
         # One CPU thread and enhanced determinism: the same inputs give the same trajectory, bit for bit.
         sapien.physx.set_scene_config(cpu_workers=0, enable_enhanced_determinism=True)
         systems: list[sapien.System] = [sapien.physx.PhysxCpuSystem()]
@@ -104,6 +171,7 @@ class Stage:
             systems.append(_render_system())
         self.spec = spec
         self.render = render
+        self.preset = preset
         self.scene = sapien.Scene(systems)
         self.scene.set_timestep(spec.timestep)
         self.steps = 0
@@ -184,7 +252,8 @@ class Stage:
     def _light(self) -> None:
         spec = self.spec
         self.scene.set_ambient_light(list(spec.ambient))
-        self.scene.add_directional_light(list(spec.sun_direction), list(spec.sun_colour), shadow=spec.shadows,
+        self.scene.add_directional_light(list(spec.sun_direction), list(spec.sun_colour),
+                                         shadow=spec.shadows and self.preset.shadows,
                                          position=list(np.add(self.table_pose.p, [0, 0, 1.5])), shadow_scale=1.5,
                                          shadow_map_size=1024)
         self.scene.add_point_light(list(np.add(self.table_pose.p, [0.2, 0.6, 1.2])), [0.6, 0.6, 0.6])

@@ -3,6 +3,10 @@ truth (per-pixel object masks, noise-free depth) and the messages that describe 
 
 Depth is the z coordinate in the camera's optical frame (ROS: x right, y down, z forward), from SAPIEN's
 Position buffer; ``CameraInfo`` follows the ROS convention that pixel centres sit at integer coordinates.
+
+Pictures are read back from the renderer once per capture and only when asked for, in the formats the
+messages need: colour as 8-bit RGBA straight from the renderer (the same bytes as rounding its float colour,
+without the conversion), and on the minimal shader position and segmentation as one 16-bit picture.
 """
 
 from __future__ import annotations
@@ -14,10 +18,13 @@ import numpy as np
 import sapien
 
 from afford_data import messages
-from recorder.scene import Stage
+from recorder.scene import Stage, shader_dir
 
 # The optical frame's axes expressed in SAPIEN's camera frame (x forward, y left, z up).
 _OPTICAL_IN_CAMERA = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+# SAPIEN's picture formats, process-wide: 8-bit colour (rounded as ``round(clip(c) * 255)`` does), and the
+# minimal shader's millimetre positions and entity ids in 16 bits (the far plane is 6 m, ids are small).
+PICTURE_FORMATS = {"Color": "r8g8b8a8unorm", "PositionSegmentation": "r16g16b16a16sint"}
 
 
 @dataclass(frozen=True)
@@ -35,6 +42,9 @@ class CameraSpec:
     mode: Literal["rgb8", "mono8"] = "rgb8"
     near: float = 0.05
     far: float = 6.0
+    depth: bool = True
+    """Whether the camera measures depth: it then renders with the stage preset's ``depth_shader``, otherwise
+    with its ``colour_shader``."""
 
 
 @dataclass(frozen=True)
@@ -112,12 +122,20 @@ class Camera:
     def __init__(self, stage: Stage, spec: CameraSpec) -> None:
         self.spec = spec
         self._stage = stage
-        self._component = stage.scene.add_camera(spec.name, spec.width, spec.height, 1.0, spec.near, spec.far)
+        self.shader = stage.preset.depth_shader if spec.depth else stage.preset.colour_shader
+        for name, picture_format in PICTURE_FORMATS.items():
+            sapien.render.set_picture_format(name, picture_format)
+        self._component = sapien.render.RenderCameraComponent(spec.width, spec.height, shader_dir(self.shader))
         self.fx = self.fy = (spec.width / 2) / np.tan(np.deg2rad(spec.fovx_deg) / 2)
         self._component.set_perspective_parameters(spec.near, spec.far, self.fx, self.fy,
                                                    spec.width / 2, spec.height / 2, 0.0)
+        entity = sapien.Entity()
+        entity.set_name(spec.name)
+        entity.add_component(self._component)
+        stage.scene.add_entity(entity)
         # SAPIEN puts pixel u's centre at u + 0.5; ROS at u.
         self.cx, self.cy = spec.width / 2 - 0.5, spec.height / 2 - 0.5
+        self._pictures: dict[str, np.ndarray] = {}
         self.aim(spec.eye, spec.target)
 
     def aim(self, eye: tuple[float, float, float] | np.ndarray,
@@ -135,11 +153,18 @@ class Camera:
         """Render the scene as it is now."""
         self._stage.scene.update_render()
         self._component.take_picture()
+        self._pictures.clear()
+
+    def _picture(self, name: str) -> np.ndarray:
+        """The last capture's picture ``name``, read back from the renderer on first use."""
+        picture = self._pictures.get(name)
+        if picture is None:
+            picture = self._pictures[name] = self._component.get_picture(name)
+        return picture
 
     def rgb(self) -> np.ndarray:
         """The last capture's colour, (H, W, 3) uint8."""
-        colour = self._component.get_picture("Color")[..., :3]
-        return (np.clip(colour, 0.0, 1.0) * 255.0).round().astype(np.uint8)
+        return np.ascontiguousarray(self._picture("Color")[..., :3])
 
     def intensity(self) -> np.ndarray:
         """The last capture's intensity (ITU-R BT.601 luma of the colour), (H, W) uint8."""
@@ -152,19 +177,30 @@ class Camera:
         return self.rgb() if self.spec.mode == "rgb8" else self.intensity()
 
     def depth(self) -> np.ndarray:
-        """The last capture's depth along the optical axis in metres, float32, NaN where nothing was hit."""
-        position = self._component.get_picture("Position")
+        """The last capture's depth along the optical axis in metres, float32, NaN where nothing was hit (on
+        the minimal shader whole millimetres, read as the middle of the millimetre it truncates to)."""
+        if self.shader == "minimal":
+            millimetres = -self._picture("PositionSegmentation")[..., 2].astype(np.float32)
+            depth = (millimetres + 0.5) / 1000.0
+            depth[~(millimetres > 0.0)] = np.nan
+            return depth
+        position = self._picture("Position")
         depth = (-position[..., 2]).astype(np.float32)
         depth[~(position[..., 3] < 1.0) | ~(depth > 0.0)] = np.nan
         return depth
 
     def segmentation(self) -> np.ndarray:
         """The last capture's per-pixel entity ids (``per_scene_id``; 0 = background), (H, W) int64."""
-        return self._component.get_picture("Segmentation")[..., 1].astype(np.int64)
+        return self._entity_ids().astype(np.int64)
+
+    def _entity_ids(self) -> np.ndarray:
+        if self.shader == "minimal":
+            return self._picture("PositionSegmentation")[..., 3]
+        return self._picture("Segmentation")[..., 1]
 
     def mask(self, entity: sapien.Entity) -> np.ndarray:
         """mono8 mask of ``entity`` in the last capture: 255 on it, 0 elsewhere."""
-        return np.where(self.segmentation() == entity.per_scene_id, 255, 0).astype(np.uint8)
+        return (self._entity_ids() == entity.per_scene_id).astype(np.uint8) * np.uint8(255)
 
     def camera_info(self, time_ns: int) -> Any:
         """``sensor_msgs/msg/CameraInfo`` of this camera."""

@@ -14,6 +14,8 @@ class Check:
     ok: bool
     detail: str
     subject: str | None = None
+    skipped: bool = False
+    """True when there was nothing to check (``ok`` then asserts nothing; ``detail`` says why)."""
 
     @property
     def label(self) -> str:

@@ -281,14 +281,16 @@ def _doctor(args: argparse.Namespace) -> int:
     failed = [c for c in checks if not c.ok]
     if args.json:
         print(json.dumps({"path": str(args.path), "ok": not failed,
-                          "checks": [{"name": c.name, "ok": c.ok, "detail": c.detail,
+                          "checks": [{"name": c.name, "ok": c.ok, "skipped": c.skipped, "detail": c.detail,
                                       **({"subject": c.subject} if c.subject else {})} for c in checks]},
                          indent=2))
         return 1 if failed else 0
     for line in _check_lines(checks, args.verbose):
         print(line)
     hidden = "" if args.verbose or all(c.subject is None for c in checks) else " (--verbose lists every check)"
-    print(f"{len(checks) - len(failed)} passed, {len(failed)} failed{hidden}")
+    skipped = sum(c.skipped for c in checks)
+    print(f"{len(checks) - len(failed) - skipped} passed, " + (f"{skipped} skipped, " if skipped else "")
+          + f"{len(failed)} failed{hidden}")
     return 1 if failed else 0
 
 
@@ -296,7 +298,7 @@ def _check_lines(checks: list[Any], verbose: bool) -> list[str]:
     """One line per check; without ``verbose`` the passing checks of many subjects (a session's trials) are
     counted per check name, and only the failing ones are listed."""
     def line(check: Any) -> str:
-        return f"{'ok  ' if check.ok else 'FAIL'}  {check.label}: {check.detail}"
+        return f"{'skip' if check.skipped else 'ok  ' if check.ok else 'FAIL'}  {check.label}: {check.detail}"
 
     if verbose:
         return [line(check) for check in checks]
@@ -307,10 +309,13 @@ def _check_lines(checks: list[Any], verbose: bool) -> list[str]:
         else:
             groups.setdefault(check.name, []).append(check)
     for name, group in groups.items():
-        passed = sum(check.ok for check in group)
+        passed = sum(check.ok and not check.skipped for check in group)
+        skipped = sum(check.skipped for check in group)
         lines += [line(check) for check in group if not check.ok]
         if passed:
             lines.append(f"ok    {name}: passed for {passed} of {len(group)} trials")
+        if skipped:
+            lines.append(f"skip  {name}: nothing to check in {skipped} of {len(group)} trials")
     return lines
 
 

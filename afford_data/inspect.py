@@ -187,15 +187,19 @@ def _message_checks(bag: Bag, nominal_rates: dict[str, float]) -> list[Check]:
     checks = [_order_check(bag, times)]
     if nominal_rates:
         checks.append(_gap_check(times, nominal_rates))
-    checks.append(Check("depth encoding", not encoding_problems,
-                        _summarise(encoding_problems) or
-                        (f"{len(depth_topics)} depth topics, all 16UC1/32FC1" if depth_topics else "no depth images")))
+    if depth_topics or encoding_problems:
+        checks.append(Check("depth encoding", not encoding_problems, _summarise(encoding_problems) or
+                            f"{len(depth_topics)} depth topics, all 16UC1/32FC1"))
+    else:
+        checks.append(Check("depth encoding", True, "no depth image to check", skipped=True))
     checks.append(Check("depth range", not range_problems, _summarise(range_problems) or
-                        f"valid depth within {DEPTH_RANGE_M[0]}-{DEPTH_RANGE_M[1]} m"))
+                        f"valid depth within {DEPTH_RANGE_M[0]}-{DEPTH_RANGE_M[1]} m") if depth_topics else
+                  Check("depth range", True, "no depth image to check", skipped=True))
     bad_stamps = {t: n for t, n in stamp_problems.items() if n}
     detail = ", ".join(f"{t}: {n} stamps zero or out of log-time order" for t, n in sorted(bad_stamps.items()))
     checks.append(Check("header stamps", not bad_stamps,
-                        detail or ("equal to log time" if stamps_equal else "in log-time order")))
+                        detail or ("equal to log time" if stamps_equal else "in log-time order")) if last_stamp else
+                  Check("header stamps", True, "no message with a header stamp to check", skipped=True))
     return checks
 
 

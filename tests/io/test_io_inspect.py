@@ -139,3 +139,19 @@ def test_not_a_bag_raises(tmp_path: Path) -> None:
         check_recording(path)
     with pytest.raises(InputError, match="wrong magic"):
         describe_bag(path)
+
+
+def test_a_check_with_nothing_to_check_says_skipped(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from afford_data import cli
+
+    items = [(topic, t, message) for topic, t, message in trial_messages(frames=3)
+             if topic in ("/joint_states", "/tf_static")]
+    bag = write_ros1(tmp_path / "arm.bag", items)  # an arm without a camera
+    skipped = {c.name for c in check_recording(bag) if c.skipped}
+    assert skipped == {"depth encoding", "depth range"}
+    assert cli.main(["doctor", str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert "skip  depth range: no depth image to check" in out and "ok    depth range" not in out
+    assert out.splitlines()[-1].endswith(" passed, 2 skipped, 0 failed")
+    assert not {c.name for c in check_recording(write_ros1(tmp_path / "rgbd.bag", trial_messages(frames=3)))
+                if c.skipped}

@@ -4,9 +4,9 @@ performs it.
 :func:`run_online_experiment` fits the model on every trial of a published dataset
 (``learners.mar2015.fit_final_model``), records ``trials_per_pose`` new trials of each of the dataset's
 tool-poses (session seeds of their own, so new view poses, cube placements and hand-overs; the dataset's
-rig: image size, pull speed, grasp turn and tracker noise) and converts them along the real perception
-path. For each new trial the model predicts the category from the 75 tool features and picks the approach
-offset whose prototype effect is largest;
+rig: image size, pull speed, grasp turn, tracker noise, render preset and image codec) on one pool of
+workers, and converts them along the real perception path. For each new trial the model predicts the
+category from the 75 tool features and picks the approach offset whose prototype effect is largest;
 ``recorder.mar2015.perform_pull`` performs that pull with the trial's seed and returns the cube's
 displacement. :func:`add_to_report` writes the metrics into a ``learn`` report: ``goal_accuracy`` (share of
 pulls that displace the cube by more than 5 cm) and ``mean_abs_error`` (mean |prototype effect at the chosen
@@ -59,12 +59,14 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
 
     ``trials_per_pose`` defaults to 6 (the paper's), 2 with ``quick`` (which also selects the quick model
     budget and, without ``rig``, the quick rig). ``rig`` is the recorder config the dataset was recorded with
-    (a ``session.json``'s ``config``): its image size, pull speed and noises are used again. ``categories``
+    (a ``session.json``'s ``config``): its image size, pull speed, noises, render preset and image codec are
+    used again. ``categories``
     fixes the model's number of categories as ``learn``'s option does. Returns
     ``{"metrics": {name: {"mean", "std", "paper", "folds"}}, "online": {...}}`` (JSON-able; the same inputs
     and seed give the same result); trials whose tool view does not convert are listed under ``failures``.
     """
     from afford_data.tables import read_table
+    from recorder.session import recording_executor
 
     recorder = registry.module(PROTOCOL, "recorder")
     converter = registry.module(PROTOCOL, "converters")
@@ -78,12 +80,13 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
     rig_options = {} if rig is None else _rig_options(recorder, rig)
     config = recorder.make_config(quick=quick, trials_per_pose=n_trials, **rig_options)
     seeds = {f"{tool}/{pose}": session_seed(seed, f"{tool}/{pose}") for tool, pose in tool_poses}
-    sessions = [
-        recorder.record_session(out / RECORDINGS_DIR / f"{tool}-{pose}", seed=seeds[f"{tool}/{pose}"],
-                                workers=workers, executor=executor, address=address, quick=quick, tools=tool,
-                                poses=pose, trials_per_pose=n_trials, **rig_options)
-        for tool, pose in tool_poses
-    ]
+    with recording_executor(executor, workers, address) as pool:  # one pool (and its start-up) for all
+        sessions = [
+            recorder.record_session(out / RECORDINGS_DIR / f"{tool}-{pose}", seed=seeds[f"{tool}/{pose}"],
+                                    workers=workers, executor=executor, address=address, quick=quick, tools=tool,
+                                    poses=pose, trials_per_pose=n_trials, pool=pool, **rig_options)
+            for tool, pose in tool_poses
+        ]
     summary = converter.convert(sessions, out / TABLE_FILE, workers=workers, executor=executor, address=address,
                                 allow_failures=True)
     table = read_table(out / TABLE_FILE)
@@ -94,7 +97,8 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
         "online": {
             "trials_per_pose": n_trials, "goal_displacement_m": GOAL_DISPLACEMENT_M,
             "rig": {"resolution": list(config.resolution), "pull_speed": config.pull_speed,
-                    "grasp_turn_deg": config.grasp_turn_deg, "tracker_noise": config.tracker_noise},
+                    "grasp_turn_deg": config.grasp_turn_deg, "tracker_noise": config.tracker_noise,
+                    "render": config.render, "image_codec": config.image_codec},
             "session_seeds": seeds, "k_best": int(model.prototypes_.shape[0]),
             "prototypes_m": model.prototypes_.round(12).tolist(),
             "svm": {key: float(value) for key, value in model.classifier_.best_params_.items()},
@@ -133,7 +137,8 @@ def _rig_options(recorder: Any, rig: Mapping[str, Any]) -> dict[str, Any]:
     from before its option does not name is the value it was recorded with: the option's old default)."""
     config = recorder.Config.from_json(dict(rig))
     return {"resolution": config.resolution, "pull_speed": config.pull_speed,
-            "grasp_turn": config.grasp_turn_deg, "tracker_noise": config.tracker_noise}
+            "grasp_turn": config.grasp_turn_deg, "tracker_noise": config.tracker_noise,
+            "render": config.render, "image_codec": config.image_codec}
 
 
 def _act(model: Any, table: Any, recorder: Any, learner: Any, config: Any) -> list[dict[str, Any]]:

@@ -11,7 +11,8 @@ the executor on an exception stops the running ones.
 OpenCV's own, and Open3D's oneTBB) in whatever process runs the tasks, for as long as the executor lives:
 work that is parallel across tasks gains little from them on small arrays, and their threads (spinning,
 or oversubscribing the cores the other workers need) take CPU from the other workers (see
-``bench/bench_convert.py``).
+``bench/bench_convert.py``). Worker processes also give lavapipe's rasteriser that many threads
+(``LP_NUM_THREADS``; see ``bench/bench_record.py``).
 """
 
 from __future__ import annotations
@@ -136,6 +137,9 @@ def _limit_worker(threads: int | None) -> None:
     """A worker's start (or its first task, for Ray): cap its native threads for the rest of its life."""
     global _worker_threads
     if threads is not None and _worker_threads != threads:
+        # lavapipe (SAPIEN's CPU renderer) sizes its rasteriser pool from this when the process makes its
+        # first Vulkan device; one the user set is kept.
+        os.environ.setdefault("LP_NUM_THREADS", str(threads))
         limit_native_threads(threads)
         _worker_threads = threads
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from functools import cache
@@ -113,6 +114,14 @@ def _render_system() -> sapien.render.RenderSystem:
         return sapien.render.RenderSystem()
     except RuntimeError as error:
         raise RenderUnavailable(f"SAPIEN cannot render ({error}): {INSTALL_HINT}") from None
+
+
+def worker_threads(workers: int) -> int | None:
+    """Threads each of ``workers`` recording processes gives lavapipe's rasteriser and the native thread pools,
+    so that together they use the cores this process may run on once (None for one worker: all of them)."""
+    if workers <= 1:
+        return None
+    return max(1, len(os.sched_getaffinity(0)) // workers)
 
 
 def check_renderer() -> None:

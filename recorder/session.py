@@ -17,6 +17,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Callable, Mapping
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,13 +26,13 @@ import numpy as np
 
 from afford_data import provenance, salvage
 from afford_data.errors import AffordError, InputError
-from afford_data.executors import make_executor
+from afford_data.executors import Executor, make_executor
 from afford_data.integrity import verify_recording
 from afford_data.interrupts import sigterm_as_interrupt
 from afford_data.locking import exclusive
 from afford_data.progress import progress
 from afford_data.writer import finish_on_signals, part_path
-from recorder.scene import check_renderer
+from recorder.scene import check_renderer, worker_threads
 
 SESSION_FILE = "session.json"
 LOCK_FILE = ".afford.lock"
@@ -107,7 +108,8 @@ def run_trial(task: TrialTask) -> dict[str, Any]:
 
 
 def run_session(out: Path, protocol: str, config: Mapping[str, Any], trials: int, *, seed: int = 0,
-                workers: int = 1, executor: str = "local", address: str | None = None) -> Path:
+                workers: int = 1, executor: str = "local", address: str | None = None,
+                pool: Executor | None = None) -> Path:
     """Record the ``trials`` trials of a session into ``out`` (resuming it if it exists); returns ``out``.
 
     One run at a time holds a session (a second is refused, naming the holder's pid). On resume, a finished
@@ -137,7 +139,7 @@ def run_session(out: Path, protocol: str, config: Mapping[str, Any], trials: int
         tasks = [TrialTask(protocol, config, out.name, seed, index, str(out / trial_file(index)),
                            state["provenance"]) for index in range(trials) if index not in done]
         try:
-            failures = _record(out, state, done, tasks, protocol, trials, workers, executor, address)
+            failures = _record(out, state, done, tasks, protocol, trials, workers, executor, address, pool)
         except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers are stopped, their files finished
             _say_unfinished([task for task in tasks if task.index not in done])
             raise
@@ -150,12 +152,20 @@ def run_session(out: Path, protocol: str, config: Mapping[str, Any], trials: int
     return out
 
 
+def recording_executor(executor: str, workers: int, address: str | None) -> Executor:
+    """The executor a session records on: ``workers`` processes whose renderers and native thread pools
+    share the cores (:func:`recorder.scene.worker_threads`)."""
+    return make_executor(executor, workers=workers, address=address, native_threads=worker_threads(workers))
+
+
 def _record(out: Path, state: dict[str, Any], done: dict[int, dict[str, Any]], tasks: list[TrialTask],
-            protocol: str, trials: int, workers: int, executor: str, address: str | None) -> list[str]:
-    """Run ``tasks``, saving each finished trial into ``state``; returns the failures (a full disk first and
-    alone: it stops the run)."""
+            protocol: str, trials: int, workers: int, executor: str, address: str | None,
+            pool: Executor | None = None) -> list[str]:
+    """Run ``tasks`` on ``pool`` (None: a :func:`recording_executor` of their own), saving each finished
+    trial into ``state``; returns the failures (a full disk first and alone: it stops the run)."""
     failures: list[str] = []
-    with make_executor(executor, workers=workers, address=address) as pool, \
+    runner = pool or recording_executor(executor, workers, address)
+    with (runner if pool is None else nullcontext(runner)) as pool, \
             progress(trials, f"record {protocol}", initial=trials - len(tasks)) as bar:
         for outcome in pool.imap_unordered(run_trial, tasks):
             task = tasks[outcome.index]
@@ -274,8 +284,10 @@ def parse_resolution(text: str) -> tuple[int, int]:
 
 
 def record_protocol_session(out: Path, protocol: str, make_config: Callable[..., Any], *, seed: int, workers: int,
-                            executor: str, address: str | None, quick: bool, options: Mapping[str, Any]) -> Path:
-    """Build a protocol's config from its CLI options and record (or resume) its session into ``out``."""
+                            executor: str, address: str | None, quick: bool, options: Mapping[str, Any],
+                            pool: Executor | None = None) -> Path:
+    """Build a protocol's config from its CLI options and record (or resume) its session into ``out``
+    (on ``pool`` when given, e.g. one executor for many sessions)."""
     if executor not in ("local", "ray"):
         raise InputError(f"--executor must be 'local' or 'ray', got {executor!r}")
     try:
@@ -283,4 +295,4 @@ def record_protocol_session(out: Path, protocol: str, make_config: Callable[...,
     except TypeError as error:
         raise InputError(f"{protocol}: {error}") from None
     return run_session(Path(out), protocol, config.to_json(), config.trials, seed=seed, workers=workers,
-                       executor=executor, address=address)
+                       executor=executor, address=address, pool=pool)

@@ -21,8 +21,9 @@ from learners import mar2015 as learner
 from recorder import mar2015 as recorder
 
 OPTIONS: dict[str, Any] = {"quick": True, "tools": "hook,stick", "poses": "left,right", "trials_per_pose": 3,
-                           "grasp_turn": 15.0}
-"""A small session whose rig differs from the default in a noise the online trials must repeat."""
+                           "grasp_turn": 15.0, "image_codec": "png"}
+"""A small session whose rig differs from the default in a noise and the image codec, which the online trials
+must repeat (and the converter read)."""
 SEED = 3
 TOOL_POSES = ["hook/left", "hook/right", "stick/left", "stick/right"]
 
@@ -51,7 +52,7 @@ def dataset(work: Path, session: Path) -> Path:
     return pipeline.publish(work / "mar2015.parquet", "mar2015", "v1", datasets_root=work / "datasets")
 
 
-RIG_KEYS = ("resolution", "pull_speed", "grasp_turn_deg", "tracker_noise")
+RIG_KEYS = ("resolution", "pull_speed", "grasp_turn_deg", "tracker_noise", "render", "image_codec")
 """What of the dataset's recorder config the online trials repeat."""
 
 

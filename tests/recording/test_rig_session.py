@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -12,7 +13,7 @@ import pytest
 from afford_data import messages
 from afford_data.errors import InputError
 from afford_data.writer import RecordingWriter
-from recorder import session
+from recorder import scene, session
 from recorder.session import RecordingFailed, TrialTask, run_session, trial_file, trial_seed
 
 CALLS: list[int] = []
@@ -122,3 +123,24 @@ def test_metadata_records_are_strings() -> None:
     assert metadata["provenance"] == {"git": '{"revision": "abc"}', "python": "3.11"}
     assert metadata["trial"]["trial_index"] == "3" and json.loads(metadata["trial"]["config"]) == {"a": 1}
     assert session.SESSION_FILE == "session.json"
+
+
+def test_recording_workers_share_the_cores_with_lavapipe(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each of two recording workers gives lavapipe half the cores (LP_NUM_THREADS, read when SAPIEN makes its
+    Vulkan device), one worker all of them; a value the user set is kept."""
+    monkeypatch.delenv("LP_NUM_THREADS", raising=False)
+    expected = str(max(1, len(os.sched_getaffinity(0)) // 2))
+    with session.recording_executor("local", 2, None) as pool:
+        assert [outcome.value for outcome in pool.imap_unordered(os.getenv, ["LP_NUM_THREADS"] * 2)] == [expected] * 2
+    assert scene.worker_threads(1) is None
+    monkeypatch.setenv("LP_NUM_THREADS", "7")
+    with session.recording_executor("local", 2, None) as pool:
+        assert [outcome.value for outcome in pool.imap_unordered(os.getenv, ["LP_NUM_THREADS"])] == ["7"]
+
+
+def test_a_session_on_a_given_pool_leaves_it_open(tmp_path: Path) -> None:
+    with session.recording_executor("local", 1, None) as pool:
+        run(tmp_path / "a", pool=pool)
+        run(tmp_path / "b", pool=pool)
+        assert [outcome.value for outcome in pool.imap_unordered(abs, [-2])] == [2]
+    assert sorted(CALLS) == [0, 0, 1, 1, 2, 2, 3, 3]

@@ -40,6 +40,9 @@ without the ``/msg/`` of their full names):
 | ``/groundtruth/camera/left/mask`` | sensor_msgs/Image mono8 | with each image | 255 on the tool (tool view) or |
 | | | | the cube (cube images) |
 
+With ``--image-codec png`` or ``jpeg`` the eye's images are ``sensor_msgs/CompressedImage``; ``--render``
+picks the render preset (:data:`recorder.scene.RENDER_PRESETS`).
+
 The ``parameters_json`` of every TrialEvent holds the tool (and its description), the pose, ``tool_pose``,
 the eleven offsets (m), the cube's size and home (table frame), the behind and drag distances, the pull
 speed, the trial's grasp turn (``grasp_turn_deg``, also in ``hand`` → ``tooltip``) and the image size;

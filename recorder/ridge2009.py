@@ -37,7 +37,9 @@ written without the ``/msg/`` of their full names):
 | ``/groundtruth/camera/color/mask`` | sensor_msgs/Image mono8 | every video frame | 255 on the object |
 
 "Push to rest" is from action_start to post_capture: until the object rests or ``time_limit`` has passed
-after the push.
+after the push. With ``--image-codec png`` or ``jpeg`` the colour video is ``sensor_msgs/CompressedImage``
+(``format`` ``"rgb8; jpeg compressed bgr8"``); ``--render`` picks the render preset
+(:data:`recorder.scene.RENDER_PRESETS`), both recorded in the config and the trial's ``render`` metadata.
 
 The ``parameters_json`` of every TrialEvent holds the object and its expected affordance (``roll`` or
 ``slide``), the push index, the object start pose (table frame), the push line and speed, and the video

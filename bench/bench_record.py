@@ -1,0 +1,291 @@
+"""Recording speed benchmarks (issue 12), measured side by side in one run and printed as ratios (also
+bench/results/record.json).
+
+* overhead: per render preset, a recorded ridge2009 trial (``record_trial``: messages, serialisation, zstd,
+  the file) against the bare SAPIEN loop on the same ``Push``: the same physics steps, the same captures
+  (``update_render`` + ``take_picture``) and the readback of the same pictures, nothing else. One process,
+  after a warm-up; the pair is alternated (recorded, bare, bare, recorded, ...) and the faster run of each
+  kind counted (a drift in the machine's speed hits both alike). Target ≤ 1.10 in every preset.
+* frames/s: ``afford record ridge2009`` of a book and a can push at 640×480 with the full sensor set (stereo
+  intensity and noisy depth, colour video, masks, ground-truth depth, joint states), timed from process
+  start to exit: video frames per second. Against ManiSkill3 ``PushCube-v1`` + ``RecordEpisode`` (640×480
+  rgbd, ``physx_cpu``, minimal shader) when ``--maniskill PYTHON`` names an interpreter that has
+  ``mani_skill`` (its frames/s exclude env creation, as issue 12 measured them), else issue 12's measured
+  9–10 frames/s (9.5). Targets: the fast preset ≥ 2.5×, the default (paper) ≥ 1.5×.
+  ``--baseline-tree DIR`` (a checkout of an older commit) records the same with that code: before/after.
+* workers: 2 workers against 1 recording the same four pushes (the sliding objects) at 640×480, in the
+  order 2, 1, 1, 2, the faster of each count counted; each run includes starting its workers.
+* session: one push of each of the eight objects with 2 workers, seconds and bytes; ×20 is a default
+  160-trial session (extrapolated: the default session pushes each object 20 times).
+* accuracy: per preset (and paper with ``--image-codec jpeg``) a quick session converted by the ridge2009
+  converter and compared with the simulator's truth: segmentation IoU against ``/groundtruth/stereo/mask``
+  and the tracker's median centre error against the video masks' centroids (the measurement of
+  ``tests/conversion``).
+
+On a shared machine the load average is printed and stored beside the figures; they only mean something
+when it is low. Usage: ``python bench/bench_record.py [--quick] [--maniskill PYTHON] [--baseline-tree DIR]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from recorder import ridge2009
+from recorder.scene import RENDER_PRESETS
+from recorder.sensors import Camera
+from recorder.session import TrialTask
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = Path(__file__).parent / "results" / "record.json"
+TARGETS = {"overhead": 1.10, "fps_fast": 2.5, "fps_paper": 1.5}
+MANISKILL_REFERENCE_FPS = 9.5
+"""Issue 12's measurement of ManiSkill3 3.0.1 on this machine: 9.0–9.85 frames/s."""
+FPS_OBJECTS = "book,pepsi_can"
+WORKER_OBJECTS = "book,cd_box,tea_box,drink_carton"
+SESSION_REPEATS = 20
+
+MANISKILL_SCRIPT = """
+import json, sys, tempfile, time
+import gymnasium as gym
+import mani_skill.envs  # noqa: F401
+from mani_skill.utils.wrappers.record import RecordEpisode
+steps = int(sys.argv[1])
+env = gym.make("PushCube-v1", obs_mode="rgbd", sim_backend="physx_cpu",
+               sensor_configs=dict(width=640, height=480, shader_pack="minimal"))
+with tempfile.TemporaryDirectory() as out:
+    env = RecordEpisode(env, out, save_trajectory=True, save_video=False)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        obs, *_ = env.step(env.action_space.sample())
+    seconds = time.perf_counter() - start
+    env.close()
+print(json.dumps({"frames": steps, "seconds": seconds, "fps": steps / seconds}))
+"""
+
+
+# --- overhead ------------------------------------------------------------------------------------------
+
+
+class BareLoop:
+    """The bare loop's observer: McapLog's captures and readbacks at the same steps, nothing converted or
+    written."""
+
+    def __init__(self, push: ridge2009.Push) -> None:
+        self.video_every = round(1.0 / push.stage.spec.timestep) // push.config.fps
+        self.video = False
+        self.frames = 0
+
+    def event(self, push: ridge2009.Push, phase: str) -> None:
+        if phase == "pre_capture":
+            _bare_capture(push.stereo, depth=True)
+        elif phase == "action_start":
+            self.video = True
+            self._frame(push)
+        elif phase == "post_capture":
+            self.video = False
+
+    def stepped(self, push: ridge2009.Push) -> None:
+        if self.video and push.stage.steps % self.video_every == 0:
+            self._frame(push)
+
+    def _frame(self, push: ridge2009.Push) -> None:
+        _bare_capture(push.front, depth=False)
+        self.frames += 1
+
+
+def _bare_capture(camera: Camera, *, depth: bool) -> None:
+    """Render and read back the pictures the recorder reads from ``camera``, with SAPIEN's own calls."""
+    camera.capture()
+    if camera.shader == "minimal":
+        names = ["Color", "PositionSegmentation"]
+    else:
+        names = ["Color", "Segmentation"] + (["Position"] if depth else [])
+    for name in names:
+        camera._component.get_picture(name)  # the bare SAPIEN readback, nothing on top
+
+
+def overhead(preset: str, pairs: int, folder: Path) -> dict[str, Any]:
+    """Seconds of the recorded trial and of the bare loop (best of ``pairs`` alternated runs each)."""
+    config = ridge2009.make_config(objects="book", pushes=1, render=preset)
+    task = TrialTask(ridge2009.PROTOCOL, config.to_json(), "bench", 0, 0, str(folder / f"{preset}.mcap"), {})
+
+    def recorded() -> float:
+        start = time.perf_counter()
+        summary = ridge2009.record_trial(task)
+        seconds = time.perf_counter() - start
+        os.unlink(task.path)
+        times["frames"] = summary["video_frames"]
+        return seconds
+
+    def bare() -> float:
+        start = time.perf_counter()
+        push = ridge2009.Push(config, "book", task.seed)
+        loop = BareLoop(push)
+        push.run(loop)
+        times["bare_frames"] = loop.frames
+        return time.perf_counter() - start
+
+    times: dict[str, Any] = {}
+    bare()  # warm-up: the shaders compile on a process's first pictures
+    runs: dict[str, list[float]] = {"recorded": [], "bare": []}
+    for pair in range(pairs):
+        order = (recorded, bare) if pair % 2 == 0 else (bare, recorded)
+        for run in order:
+            runs["recorded" if run is recorded else "bare"].append(run())
+    assert times["frames"] == times["bare_frames"], times
+    best = {kind: min(values) for kind, values in runs.items()}
+    return {"preset": preset, "frames": times["frames"], "recorded_s": round(best["recorded"], 3),
+            "bare_s": round(best["bare"], 3), "runs": {k: [round(v, 3) for v in vs] for k, vs in runs.items()},
+            "ratio": round(best["recorded"] / best["bare"], 4)}
+
+
+# --- whole recordings in a fresh process -----------------------------------------------------------------
+
+
+def record_cli(out: Path, objects: str, *, workers: int = 1, preset: str = "paper",
+               tree: Path | None = None) -> dict[str, Any]:
+    """``afford record ridge2009 --objects OBJECTS --pushes 1`` at the default 640×480, timed from process
+    start to exit; with ``tree``, that checkout's code (which may predate ``--render``)."""
+    command = [sys.executable, "-c", "import sys; from afford_data.cli import main; sys.exit(main())", "record",
+               "ridge2009", "--out", str(out), "--objects", objects, "--pushes", "1", "--workers", str(workers)]
+    environment = dict(os.environ)
+    if tree is None:
+        command += ["--render", preset]
+    else:
+        environment["PYTHONPATH"] = str(tree)
+    start = time.perf_counter()
+    subprocess.run(command, check=True, capture_output=True, env=environment, cwd=tree or ROOT)
+    seconds = time.perf_counter() - start
+    state = json.loads((out / "session.json").read_text())
+    frames = sum(trial["video_frames"] for trial in state["trials"])
+    size = sum(path.stat().st_size for path in out.glob("trial-*.mcap"))
+    return {"trials": len(state["trials"]), "frames": frames, "seconds": round(seconds, 3),
+            "fps": round(frames / seconds, 3), "bytes": size}
+
+
+def maniskill(python: str, frames: int) -> dict[str, Any]:
+    """ManiSkill3's frames/s on PushCube-v1 at 640×480 (env creation excluded)."""
+    done = subprocess.run([python, "-c", MANISKILL_SCRIPT, str(frames)], check=True, capture_output=True, text=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def workers(folder: Path) -> dict[str, Any]:
+    runs: dict[int, list[dict[str, Any]]] = {1: [], 2: []}
+    for position, count in enumerate((2, 1, 1, 2)):
+        runs[count].append(record_cli(folder / f"workers-{count}-{position}", WORKER_OBJECTS, workers=count))
+    best = {count: min(result["seconds"] for result in results) for count, results in runs.items()}
+    return {"trials": runs[1][0]["trials"], "one_worker_s": best[1], "two_workers_s": best[2],
+            "runs": {str(count): [r["seconds"] for r in results] for count, results in runs.items()},
+            "ratio": round(best[1] / best[2], 4)}
+
+
+# --- the converter's accuracy --------------------------------------------------------------------------
+
+
+def _recorded_truth() -> Any:
+    """``recorded_truth`` of tests/conversion/conftest.py: the measurement the ground-truth tests make."""
+    spec = importlib.util.spec_from_file_location("conversion_conftest", ROOT / "tests" / "conversion" / "conftest.py")
+    assert spec is not None and spec.loader is not None
+    module = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.recorded_truth
+
+
+def accuracy(preset: str, codec: str, folder: Path, objects: str | None) -> dict[str, Any]:
+    from afford_data.reader import open_bag
+    from converters import ridge2009 as converter
+    from converters.pipeline import trial_windows
+
+    recorded_truth = _recorded_truth()
+    session = ridge2009.record_session(folder / f"accuracy-{preset}-{codec}", quick=True, seed=0, render=preset,
+                                       image_codec=codec, objects=objects)
+    ious, tracker = {}, {}
+    for path in sorted(session.glob("trial-*.mcap")):
+        with open_bag(path) as bag:
+            (window,) = trial_windows(bag)
+            analysis, truth = converter.analyse_trial(bag, window), recorded_truth(bag)
+        name, mask = analysis.row["object"], analysis.segmentation.mask
+        ious[name] = float(np.count_nonzero(mask & truth.stereo_mask) / np.count_nonzero(mask | truth.stereo_mask))
+        true_centres = np.array([truth.centres_px[t] for t in analysis.video.times_ns])
+        tracker[name] = float(np.nanmedian(np.hypot(*(analysis.video.centres_px - true_centres).T)))
+    return {"preset": preset, "image_codec": codec, "trials": len(ious), "iou_min": round(min(ious.values()), 4),
+            "iou_mean": round(float(np.mean(list(ious.values()))), 4),
+            "tracker_median_px_max": round(max(tracker.values()), 3), "iou": ious, "tracker_median_px": tracker}
+
+
+# --- report ----------------------------------------------------------------------------------------------
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="one pair per preset, four objects for accuracy")
+    parser.add_argument("--maniskill", metavar="PYTHON", help="an interpreter with mani_skill installed")
+    parser.add_argument("--baseline-tree", type=Path, metavar="DIR", help="older code to record with, for before/after")
+    args = parser.parse_args()
+    results: dict[str, Any] = {"quick": args.quick, "load_average_before": round(os.getloadavg()[0], 2),
+                               "cpus": len(os.sched_getaffinity(0))}
+    with tempfile.TemporaryDirectory(prefix="bench-record-") as scratch:
+        folder = Path(scratch)
+        results["overhead"] = [overhead(preset, 1 if args.quick else 3, folder) for preset in RENDER_PRESETS]
+        results["fps"] = {preset: record_cli(folder / f"fps-{preset}", FPS_OBJECTS, preset=preset)
+                          for preset in RENDER_PRESETS}
+        if args.baseline_tree is not None:
+            results["fps"]["baseline"] = record_cli(folder / "fps-baseline", FPS_OBJECTS, tree=args.baseline_tree)
+        reference = ({"source": args.maniskill, **maniskill(args.maniskill, results["fps"]["paper"]["frames"])}
+                     if args.maniskill else {"source": "issue 12's measurement", "fps": MANISKILL_REFERENCE_FPS})
+        results["maniskill"] = reference
+        results["workers"] = workers(folder)
+        session = record_cli(folder / "session", ",".join(ridge2009.AFFORDANCES), workers=2)
+        results["session"] = {**session, "default_session_s": round(session["seconds"] * SESSION_REPEATS, 1),
+                              "default_session_bytes": session["bytes"] * SESSION_REPEATS,
+                              "extrapolated": f"{session['trials']} trials × {SESSION_REPEATS}"}
+        objects = "book,cd_box,pepsi_can,tennis_ball_tube" if args.quick else None
+        variants = [(preset, "raw") for preset in RENDER_PRESETS] + [("paper", "jpeg")]
+        results["accuracy"] = [accuracy(preset, codec, folder, objects) for preset, codec in variants]
+    results["load_average_after"] = round(os.getloadavg()[0], 2)
+    for row in results["overhead"]:
+        print(f"overhead   {row['preset']:5s} {row['frames']} frames: recorded {row['recorded_s']:.2f} s, "
+              f"bare loop {row['bare_s']:.2f} s; ratio {row['ratio']:.3f} (target ≤ {TARGETS['overhead']})")
+    for name, row in results["fps"].items():
+        print(f"frames/s   {name:8s} {row['frames']} frames of {row['trials']} trials in {row['seconds']:.1f} s "
+              f"(process start included): {row['fps']:.1f} frames/s, {row['fps'] / reference['fps']:.2f}× ManiSkill3")
+    print(f"ManiSkill3 {reference['fps']:.2f} frames/s ({reference['source']})")
+    w = results["workers"]
+    print(f"workers    {w['trials']} trials: 1 worker {w['one_worker_s']:.1f} s, 2 workers {w['two_workers_s']:.1f} s; "
+          f"ratio {w['ratio']:.3f}")
+    s = results["session"]
+    print(f"session    {s['trials']} trials with 2 workers: {s['seconds']:.1f} s, {s['bytes'] / 1e6:.1f} MB → default "
+          f"160-trial session ≈ {s['default_session_s'] / 60:.1f} min, {s['default_session_bytes'] / 1e9:.2f} GB "
+          f"({s['extrapolated']})")
+    for row in results["accuracy"]:
+        print(f"accuracy   {row['preset']:5s} {row['image_codec']:4s} {row['trials']} trials: segmentation IoU min "
+              f"{row['iou_min']:.3f} mean {row['iou_mean']:.3f}; tracker median error max "
+              f"{row['tracker_median_px_max']:.2f} px")
+    print(f"load average {results['load_average_before']} before, {results['load_average_after']} after "
+          f"({results['cpus']} CPUs)")
+    ratios = {f"fps_{name}": results["fps"][name]["fps"] / reference["fps"] for name in RENDER_PRESETS}
+    results["targets"] = TARGETS
+    results["met"] = {"overhead": all(row["ratio"] <= TARGETS["overhead"] for row in results["overhead"]),
+                      **{name: ratios[name] >= TARGETS[name] for name in ratios}}
+    for name, ok in results["met"].items():
+        print(f"{name:10s} target {TARGETS[name]}: {'met' if ok else 'MISSED'}")
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -20,7 +20,6 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any, BinaryIO, Self
 
-import cv2
 import numpy as np
 from rosbags.convert.converter import migrate_message
 from rosbags.highlevel import AnyReader
@@ -636,6 +635,8 @@ def _same_definition(theirs: Typestore, ours: Typestore, typename: str) -> bool:
 def image_pixels(message: Any, topic: str = "", log_time: int = 0) -> np.ndarray:
     """The pixels of an ``Image`` or ``CompressedImage`` message (see :meth:`Bag.images`); ``topic`` and
     ``log_time`` name the message in the InputError raised when it does not decode."""
+    import cv2  # here, not at the top: OpenCV's import is a third of `afford info`'s start-up
+
     try:
         if message.__msgtype__ == "sensor_msgs/msg/Image":
             return messages.array_from_image(message)

@@ -6,12 +6,17 @@ step, and halves the step; every grid point is scored by stratified k-fold cross
 on a precomputed kernel per γ, with one binary SVC per class as ``OneVsRestClassifier`` does). A point at least
 as good as the best so far replaces it (C-major order, so ties go to the later point). The search stops
 when a round improves the best score by at most ``tol``; the classifier is then refit on all the data.
+
+A chosen point on the edge of the last round's grid (:func:`edge_parameters`) means the search stopped
+where a better or equally good value may lie beyond: on a trivially separable task every point scores 1.0
+and the last (largest C and γ) wins. Reports flag it.
 """
 
 from __future__ import annotations
 
 import numbers
 import warnings
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -47,6 +52,7 @@ class RecursiveGridSearchSVC(ClassifierMixin, BaseEstimator):
     best_params_ : {"C", "gamma"} of the chosen point (empty when ``y`` has a single class).
     best_score_ : its mean cross-validated accuracy.
     search_rounds_ : per round {"log2_C": (p,), "log2_gamma": (p,), "scores": (p, p)} (C rows, γ columns).
+    edge_params_ : the parameters ("C", "gamma") whose chosen value lies on the edge of the last round's grid.
     estimator_ : the refit ``OneVsRestClassifier(SVC)`` (a constant classifier for a single class).
     """
 
@@ -71,7 +77,7 @@ class RecursiveGridSearchSVC(ClassifierMixin, BaseEstimator):
         self.classes_, counts = np.unique(y, return_counts=True)
         self.search_rounds_: list[dict[str, np.ndarray]] = []
         if len(self.classes_) == 1:
-            self.best_params_, self.best_score_ = {}, 1.0
+            self.best_params_, self.best_score_, self.edge_params_ = {}, 1.0, []
             self.estimator_ = DummyClassifier(strategy="most_frequent").fit(X, y)
             return self
         n_splits = int(max(2, min(self.cv, counts.min())))
@@ -97,6 +103,8 @@ class RecursiveGridSearchSVC(ClassifierMixin, BaseEstimator):
                 break
         self.best_params_ = {"C": 2.0 ** centre[0], "gamma": 2.0 ** centre[1]}
         self.best_score_ = best
+        last = self.search_rounds_[-1]
+        self.edge_params_ = edge_parameters(centre, (last["log2_C"], last["log2_gamma"]))
         self.estimator_ = OneVsRestClassifier(SVC(kernel="rbf", **self.best_params_)).fit(X, y)
         return self
 
@@ -123,6 +131,24 @@ class RecursiveGridSearchSVC(ClassifierMixin, BaseEstimator):
                 raise ValueError(f"{name} must be an integer ≥ {low}, got {value!r}")
         if self.n_points % 2 == 0:
             raise ValueError(f"n_points must be odd (the centre is a grid point), got {self.n_points}")
+
+
+def edge_parameters(log2_best: Sequence[float], log2_grids: Sequence[Sequence[float]],
+                    names: Sequence[str] = ("C", "gamma")) -> list[str]:
+    """The ``names`` whose chosen log₂ value is the smallest or largest of its grid axis."""
+    return [name for name, value, grid in zip(names, log2_best, log2_grids, strict=True)
+            if np.isclose(value, min(grid)) or np.isclose(value, max(grid))]
+
+
+def edge_summary(folds: Sequence[Mapping[str, Any]]) -> str | None:
+    """A warning line when any fold's ``"svm_edge"`` names a parameter: how many folds ended on the grid's edge."""
+    at_edge = [fold for fold in folds if fold.get("svm_edge")]
+    if not at_edge:
+        return None
+    names = sorted({name for fold in at_edge for name in fold["svm_edge"]})
+    return (f"the SVM's grid-search optimum lies on the edge of its grid ({', '.join(names)}) in {len(at_edge)} of "
+            f"{len(folds)} folds: the best value may lie beyond the grid (on a trivially separable task every "
+            "point ties and the last one wins)")
 
 
 def _gamma_column(squared: np.ndarray, y: np.ndarray, folds: list[tuple[np.ndarray, np.ndarray]],

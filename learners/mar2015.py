@@ -8,8 +8,8 @@ features of the tool-pose to its category; the predicted category's prototype pr
 action, and the robot picks the approach offset whose predicted effect is largest.
 
 ``learn`` runs the paper's evaluation (§III-B, Table I) over the ``prediction`` (3/4 of each tool-pose's
-trials train) and ``leave-one-tool-pose-out`` splits and writes ``results.json``, ``results.md`` and
-``figures/``.
+trials train) and ``leave-one-tool-pose-out`` splits, beside trivial baselines (``learners.baselines``),
+and writes ``results.json``, ``results.md`` and ``figures/``.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import numbers
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -24,8 +25,9 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin, clone
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
-from learners.grid_search import RecursiveGridSearchSVC
-from learners.mar2015_categories import CategoryDiscovery, batched_kmeans, nearest_prototype
+from learners import baselines
+from learners.grid_search import RecursiveGridSearchSVC, edge_summary
+from learners.mar2015_categories import CategoryDiscovery, batched_kmeans, k_best_label, nearest_prototype
 
 PROTOCOL = "mar2015"
 GROUP_COLUMN = "tool_pose"
@@ -34,13 +36,16 @@ OFFSETS_CM = tuple(range(-5, 6))
 # Table I (simulation) and Table II (simulation) of the paper, §III-A for K_best.
 PAPER: dict[str, float | None] = {
     "prediction_accuracy": 0.819, "prediction_rmse": 0.064, "loo_accuracy": 0.569, "loo_rmse": 0.077,
-    "k_best": 3, "k_best_sklearn_db": None, "action_goal_accuracy": 0.8651, "action_effect_error": 0.064,
+    "loo_accuracy_no_leak": None, "loo_rmse_no_leak": None, "k_best": 3, "k_best_sklearn_db": None,
+    "action_goal_accuracy": 0.8651, "action_effect_error": 0.064,
 }
 METRIC_TITLES = {
     "prediction_accuracy": "Prediction (known tool-poses): category accuracy",
     "prediction_rmse": "Prediction (known tool-poses): effect rMSE [m]",
     "loo_accuracy": "Leave-one-tool-pose-out: category accuracy",
     "loo_rmse": "Leave-one-tool-pose-out: effect rMSE [m]",
+    "loo_accuracy_no_leak": "Leave-one-tool-pose-out, categories from the training tool-poses only: category accuracy",
+    "loo_rmse_no_leak": "Leave-one-tool-pose-out, categories from the training tool-poses only: effect rMSE [m]",
     "k_best": "K_best (SOM-Toolbox DB index, most frequent winner)",
     "k_best_sklearn_db": "K_best (scikit-learn DB index, most frequent winner)",
     "action_goal_accuracy": "Action selection: cube displaced > 5 cm (offline)",
@@ -176,11 +181,13 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     refused when the table changed; with only ``table`` both splits are generated from ``tool_pose``.
     Category discovery runs on all affordance vectors (1000 rounds, K = 2 … ⌈tool-poses/2⌉); the prediction
     test clusters each training part into K_best categories, the leave-one-out test keeps the prototypes
-    discovered on all data (as the authors' code does). ``categories`` fixes the number of categories instead
-    (the authors' code also runs with K = 3 alone): the prototypes are then the best of the k-means replicates
-    with that K on all data, and discovery still runs for ``k_best`` and its histogram. ``quick`` runs 50
-    rounds and at most two 5 × 5 grid rounds. Writes ``results.json`` (same inputs and seed → same bytes),
-    ``results.md`` and ``figures/*.png`` under ``out``; returns the results.
+    discovered on all data (as the authors' code does) and is repeated with prototypes from the training
+    tool-poses only (``loo_*_no_leak``); trivial baselines run on every fold (``results["baselines"]``).
+    ``categories`` fixes the number of categories instead (the authors' code also runs with K = 3 alone): the
+    prototypes are then the best of the k-means replicates with that K on all data, and discovery still runs
+    for ``k_best`` and its histogram. ``quick`` runs 50 rounds and at most two 5 × 5 grid rounds. Writes
+    ``results.json`` (same inputs and seed → same bytes), ``results.md`` and ``figures/*.png`` under ``out``;
+    returns the results.
     """
     from afford_data.provenance import collect, write_atomic
     from learners import mar2015_report
@@ -190,7 +197,8 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     groups = feature_table.column(GROUP_COLUMN).astype(str)
     budget = QUICK if quick else FULL
     seeds = np.random.SeedSequence(seed).spawn(1 + sum(len(split.folds) for split, _ in splits.values()))
-    fold_seeds = iter(int(s.generate_state(1)[0]) for s in seeds[1:])
+    stream = iter(int(s.generate_state(1)[0]) for s in seeds[1:])
+    fold_seeds = {key: [next(stream) for _ in split.folds] for key, (split, _) in splits.items()}
 
     discovery, reference = _categories(Y, groups, budget, seeds[0], categories)
     k_best, k_max, k_used = discovery.n_clusters_, discovery.k_range[1], len(reference)
@@ -201,22 +209,40 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
                                    classifier=classifier, random_state=seed_)
 
     scores: dict[str, list[float]] = {name: [] for name in PAPER if not name.startswith("k_best")}
-    confusion = {key: np.zeros((k_used, k_used), dtype=np.int64) for key in ("prediction", "leave_one_out")}
-    folds: dict[str, list[dict[str, Any]]] = {"prediction": [], "leave_one_out": []}
-    for key, (split, _) in splits.items():
-        for fold in split.folds:
+    baseline_scores: dict[str, dict[str, list[float]]] = {name: {} for name in scores}
+    # (run, split, metric suffix, prototypes): the authors' leave-one-out keeps the prototypes found on all
+    # the data (the held-out tool-pose's effects shape them); the no-leak one clusters the training part, as
+    # the prediction split does, with the same K and fold seeds.
+    runs = (("prediction", "prediction", "", None), ("leave_one_out", "leave_one_out", "", reference),
+            ("leave_one_out_no_leak", "leave_one_out", "_no_leak", None))
+    confusion = {key: np.zeros((k_used, k_used), dtype=np.int64) for key, *_ in runs}
+    folds: dict[str, list[dict[str, Any]]] = {key: [] for key, *_ in runs}
+    for key, split_key, suffix, prototypes in runs:
+        prefix = "prediction" if split_key == "prediction" else "loo"
+
+        def metric_name(name: str, prefix: str = prefix, suffix: str = suffix) -> str:
+            return name if name.startswith("action") else f"{prefix}_{name}{suffix}"
+
+        for fold, fold_seed in zip(splits[split_key][0].folds, fold_seeds[split_key], strict=True):
             train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
-            prototypes = reference if key == "leave_one_out" else None
-            fitted = model(next(fold_seeds), prototypes).fit(X[train], Y[train])
-            record, truth, guess = _score_fold(fitted, X[test], Y[test], with_actions=key == "prediction")
+            fitted = model(fold_seed, prototypes).fit(X[train], Y[train])
+            with_actions = split_key == "prediction"
+            record, truth, guess = _score_fold(fitted, X[test], Y[test], with_actions=with_actions)
             aligned = _alignment(fitted.prototypes_, reference)
             np.add.at(confusion[key], (aligned[truth], aligned[guess]), 1)
-            prefix = "prediction" if key == "prediction" else "loo"
             for name, value in record.items():
-                scores[name if name.startswith("action") else f"{prefix}_{name}"].append(value)
+                scores[metric_name(name)].append(value)
+            fold_baselines, stumps = _baselines(fitted, X, Y, train, test, truth, feature_table.views["tool"],
+                                                with_actions=with_actions)
+            for name, per_baseline in fold_baselines.items():
+                for baseline, value in per_baseline.items():
+                    baseline_scores[metric_name(name)].setdefault(baseline, []).append(value)
             folds[key].append({"name": fold.name, "n_train": len(train), "n_test": len(test), **record,
-                               "held_out": sorted(set(groups[test])) if key == "leave_one_out" else None,
-                               "svm": {k: float(v) for k, v in fitted.classifier_.best_params_.items()}})
+                               "held_out": sorted(set(groups[test])) if split_key == "leave_one_out" else None,
+                               "svm": {k: float(v) for k, v in fitted.classifier_.best_params_.items()},
+                               "svm_edge": fitted.classifier_.edge_params_,
+                               "baselines": {metric_name(n): v for n, v in fold_baselines.items()},
+                               "stumps": {metric_name(n): v for n, v in stumps.items()}})
 
     labels = nearest_prototype(Y, reference)
     sklearn_best = int(discovery.k_values_[np.argmax(discovery.winner_counts_["sklearn"])])
@@ -225,13 +251,20 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
                                  ("k_best_sklearn_db", sklearn_best, discovery.winners_["sklearn"])):
         metrics[name] = {"mean": float(value), "std": float(np.std(winners)), "paper": PAPER[name],
                          "folds": [int(value)]}
+    k_labels = {"k_best": k_best_label(k_best, k_max), "k_best_sklearn_db": k_best_label(sklearn_best, k_max)}
+    warning_lines = [f"{name} is {label}: the top of the range K = 2 … {k_max} was the most frequent winner, so "
+                     "the data may hold more categories than the range allows"
+                     for name, label in k_labels.items() if label.startswith("≥")]
+    warning_lines += [f"{key}: {line}" for key, fold_list in folds.items() if (line := edge_summary(fold_list))]
     results = {
         "protocol": PROTOCOL,
         "metrics": {name: metrics[name] for name in PAPER},
+        "baselines": {name: baselines.summarise(per_baseline) for name, per_baseline in baseline_scores.items()},
+        "warnings": warning_lines,
         "categories": {
             "k_values": discovery.k_values_.tolist(),
             "winner_counts": {v: c.tolist() for v, c in discovery.winner_counts_.items()},
-            "k_best": k_best, "best_round": discovery.best_round_,
+            "k_best": k_best, "k_best_labels": k_labels, "best_round": discovery.best_round_,
             "k": k_used, "k_source": "discovered" if categories is None else "fixed",
             "prototypes_m": reference.round(12).tolist(),
             "sizes": np.bincount(labels, minlength=k_used).tolist(),
@@ -252,6 +285,17 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
             "std": "population (ddof=0) over folds; for k_best over the rounds' winners",
             "seeds": "numpy SeedSequence(seed).spawn(1 + n_folds): discovery, then each fold in split order",
             "grid_search": {k: v for k, v in model(0).classifier.get_params().items() if k != "random_state"},
+            "loo_no_leak": "leave-one-tool-pose-out with the K of the all-data discovery, but prototypes from the "
+                           "best of n_init k-means on the training tool-poses only (and the same fold seeds)",
+            "baselines": {
+                "accuracy": "classifiers fitted on the training part's tool features and the categories its trials "
+                            "were labelled with (the method's training labels); scored against the category of "
+                            "the recorded test effects",
+                **baselines.DESCRIPTIONS["classification"],
+                "rmse and action_*": "regressors of the 11 effects fitted on the training part's tool features "
+                                     "and recorded effects; the action is the offset of the largest predicted effect",
+                **{f"{name} (effects)": text for name, text in baselines.DESCRIPTIONS["regression"].items()},
+            },
         },
     }
     if quick:
@@ -284,6 +328,29 @@ def fit_final_model(*, dataset: Path | None = None, table: Path | None = None, q
     return model.fit(X, Y)
 
 
+def _baselines(fitted: ToolAffordanceModel, X: np.ndarray, Y: np.ndarray, train: np.ndarray, test: np.ndarray,
+               truth: np.ndarray, feature_names: list[str], *, with_actions: bool
+               ) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, Any] | None]]:
+    """One fold's trivial baselines, fitted on the training part only, keyed as :func:`_score_fold`'s record:
+    category classifiers for ``accuracy`` (the fold's training labels, 1-NN after the method's feature
+    normalisation), effect regressors for ``rmse`` and the action measures; each stump's feature and threshold."""
+    normalisation = FeatureNormaliser(fitted.outlier_std)
+    categories, classifiers = baselines.fit_predict(baselines.classifiers(normalisation), X[train],
+                                                    fitted.categories_, X[test])
+    effects, regressors = baselines.fit_predict(baselines.regressors(normalisation), X[train], Y[train], X[test])
+    scores: dict[str, dict[str, float]] = {
+        "accuracy": {name: float(np.mean(guess == truth)) for name, guess in categories.items()},
+        "rmse": {name: rmse(Y[test], predicted) for name, predicted in effects.items()},
+    }
+    if with_actions:
+        for name, predicted in effects.items():
+            for measure, value in _action_scores(predicted, Y[test]).items():
+                scores.setdefault(measure, {})[name] = value
+    stumps = {"accuracy": baselines.stump_rule(classifiers[baselines.STUMP], feature_names),
+              "rmse": baselines.stump_rule(regressors[baselines.STUMP], feature_names)}
+    return scores, stumps
+
+
 def _categories(Y: np.ndarray, groups: np.ndarray, budget: dict[str, int], stream: np.random.SeedSequence,
                 categories: int | None) -> tuple[CategoryDiscovery, np.ndarray]:
     """The discovery on all affordance vectors and the prototypes the experiment uses: the discovered ones,
@@ -301,8 +368,11 @@ def _categories(Y: np.ndarray, groups: np.ndarray, budget: dict[str, int], strea
 def _discover(Y: np.ndarray, groups: np.ndarray, budget: dict[str, int], random_state: int) -> CategoryDiscovery:
     """Category discovery on all affordance vectors, K = 2 … ⌈tool-poses / 2⌉ (at most n − 1)."""
     k_max = min(max(2, math.ceil(len(set(groups)) / 2)), len(Y) - 1)
-    return CategoryDiscovery(k_range=(2, k_max), n_rounds=budget["n_rounds"], n_init=budget["n_init"],
-                             random_state=random_state).fit(Y)
+    discovery = CategoryDiscovery(k_range=(2, k_max), n_rounds=budget["n_rounds"], n_init=budget["n_init"],
+                                  random_state=random_state)
+    with warnings.catch_warnings():  # K_best at the top of the range: learn's report says "≥ K_max" instead
+        warnings.filterwarnings("ignore", message="K_best = .* is the top of k_range", category=UserWarning)
+        return discovery.fit(Y)
 
 
 def _score_fold(model: ToolAffordanceModel, X: np.ndarray, Y: np.ndarray, *, with_actions: bool
@@ -313,11 +383,17 @@ def _score_fold(model: ToolAffordanceModel, X: np.ndarray, Y: np.ndarray, *, wit
     predicted = model.prototypes_[guess]
     record = {"accuracy": float(np.mean(truth == guess)), "rmse": rmse(Y, predicted)}
     if with_actions:
-        action, rows = model.select_action(X), np.arange(len(Y))
-        achieved = Y[rows, action]
-        record["action_goal_accuracy"] = float(np.mean(achieved > GOAL_DISPLACEMENT_M))
-        record["action_effect_error"] = float(np.mean(np.abs(predicted[rows, action] - achieved)))
+        record |= _action_scores(predicted, Y)
     return record, truth, guess
+
+
+def _action_scores(predicted: np.ndarray, Y: np.ndarray) -> dict[str, float]:
+    """Act on predicted effects (the offset of the largest, ties: the first) and read the recorded effect of that
+    action: how often it displaced the cube, and the absolute error of its predicted effect."""
+    action, rows = np.argmax(predicted, axis=1), np.arange(len(Y))
+    achieved = Y[rows, action]
+    return {"action_goal_accuracy": float(np.mean(achieved > GOAL_DISPLACEMENT_M)),
+            "action_effect_error": float(np.mean(np.abs(predicted[rows, action] - achieved)))}
 
 
 def _members(groups: np.ndarray) -> dict[str, int]:

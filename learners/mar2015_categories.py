@@ -10,6 +10,7 @@ seconds rather than the minutes of as many ``sklearn.cluster.KMeans`` calls.
 from __future__ import annotations
 
 import numbers
+import warnings
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
@@ -144,6 +145,8 @@ class CategoryDiscovery(ClusterMixin, BaseEstimator):
     k_values_ : (n_k,) the K tried; db_scores_ : {variant: (n_rounds, n_k)} DB of every round and K.
     winners_ : {variant: (n_rounds,)} each round's winning K; winner_counts_ : {variant: (n_k,)} histogram.
     best_round_ : the round whose clustering was kept.
+    at_k_max_ : whether K_best is K_max, the top of the range: it then means "at least K_max" (a
+        ``UserWarning`` says so; reports write :func:`k_best_label`).
     """
 
     def __init__(self, k_range: tuple[int, int] = (2, 11), n_rounds: int = 1000, n_init: int = 10,
@@ -184,6 +187,11 @@ class CategoryDiscovery(ClusterMixin, BaseEstimator):
         self.n_clusters_ = int(k_values[column])
         self.best_round_ = round_
         self.cluster_centers_, self.labels_ = centers[round_], labels[round_].astype(np.int64)
+        self.at_k_max_ = self.n_clusters_ == int(k_values[-1])
+        if self.at_k_max_:
+            warnings.warn(f"K_best = {self.n_clusters_} is the top of k_range {tuple(self.k_range)}: the data may "
+                          f"hold more categories (K_best {k_best_label(self.n_clusters_, int(k_values[-1]))})",
+                          UserWarning, stacklevel=2)
         return self
 
     def predict(self, X: Any) -> np.ndarray:
@@ -209,6 +217,11 @@ class CategoryDiscovery(ClusterMixin, BaseEstimator):
         if self.selection not in ("mode", "global_min"):
             raise ValueError(f"selection must be 'mode' or 'global_min', got {self.selection!r}")
         return np.arange(k_min, k_max + 1)
+
+
+def k_best_label(k_best: int, k_max: int) -> str:
+    """K_best as a report writes it: "≥ K_max" when it is the top of the range searched, else the number."""
+    return f"≥ {k_max}" if k_best >= k_max else str(k_best)
 
 
 def nearest_prototype(X: np.ndarray, prototypes: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from learners import baselines
 from learners.mar2015_categories import CategoryDiscovery
 
 _FILES = {"k_best": "k_best_histogram.png", "prototypes": "prototypes.png", "confusion": "confusion.png",
@@ -128,11 +129,13 @@ def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, 
     lines = [
         "# mar2015: grasp-dependent tool affordances", "",
         *([f"> **{results['note']}**", ""] if "note" in results else []),
+        *(line for warning in results["warnings"] for line in (f"> **Warning:** {warning}.", "")),
         "Mean ± std (population) over folds; K_best: the most frequent winner, ± the spread of the rounds' winners.",
         "", "| metric | paper | ours |", "|---|---|---|",
     ]
     for name, metric in metrics.items():
-        ours = f"{cell(name, metric['mean'])} ± {cell(name, metric['std'])}"
+        mean = categories["k_best_labels"][name] if name.startswith("k_best") else cell(name, metric["mean"])
+        ours = f"{mean} ± {cell(name, metric['std'])}"
         title = titles[name].replace("|", "\\|")
         lines.append(f"| {title} (`{name}`) | {cell(name, metric['paper'])} | {ours} |")
     lines += [
@@ -143,15 +146,23 @@ def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, 
         "held-out tool-pose (one fold) for leave-one-out, whose score is the mean over tool-poses.",
         f"- Prediction: k-means (K = {categories['k']}, {categories['k_source']}) on the training part, 3/4 of "
         "each tool-pose's trials. Leave-one-out: the prototypes found on all the data, the SVMs retrained per "
-        "fold (the authors' protocol).",
+        "fold (the authors' protocol: the held-out tool-pose's effects shape its categories); `_no_leak`: "
+        "k-means with the same K on the training tool-poses only.",
         "- Action selection (the paper's Table II is an online experiment): on the prediction split's test "
         "trials, the approach offset with the largest predicted effect, scored with the effect recorded "
         f"for that offset (displaced: more than {config['goal_displacement_m']} m).",
         "",
+        "## Trivial baselines", "",
+        "The same folds and targets, each baseline fitted on the training part only.", "",
+        *baselines.markdown_table(metrics, results["baselines"], cell,
+                                  [fold for folds in results["folds"].values() for fold in folds]),
+        "",
+        *(f"- {name}: {text}" for name, text in config["baselines"].items()),
+        "",
         "## Categories", "",
         f"K = {config['k_range'][0]} … {config['k_range'][1]}, {config['n_rounds']} rounds of k-means "
         f"(best of {config['n_init']} k-means++ replicates), DB index `{config['db_index']}`, "
-        f"selection `{config['k_selection']}`; K_best = {categories['k_best']}; the experiment uses "
+        f"selection `{config['k_selection']}`; K_best = {categories['k_best_labels']['k_best']}; the experiment uses "
         f"K = {categories['k']} ({categories['k_source']}; trials per category {categories['sizes']}).", "",
         "| K | " + " | ".join(str(k) for k in categories["k_values"]) + " |",
         "|---|" + "---|" * len(categories["k_values"]),
@@ -169,6 +180,7 @@ def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, 
     for key, folds in results["folds"].items():
         for fold in folds:
             svm = f"{fold['svm']['C']:g}, {fold['svm']['gamma']:g}" if fold["svm"] else "constant"
+            svm += f" (grid edge: {', '.join(fold['svm_edge'])})" if fold["svm_edge"] else ""
             held_out = ", ".join(fold["held_out"] or []) or "—"
             lines.append(f"| {key} | {fold['name']} | {held_out} | {fold['n_train']} / {fold['n_test']} "
                          f"| {fold['accuracy']:.3f} | {fold['rmse']:.4f} | {svm} |")

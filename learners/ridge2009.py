@@ -27,6 +27,8 @@ from sklearn.preprocessing import MinMaxScaler
 from sklearn.svm import SVC
 from sklearn.utils.validation import check_array, check_is_fitted, check_random_state, check_scalar, validate_data
 
+from learners import baselines
+from learners.grid_search import edge_parameters, edge_summary
 from learners.som import HexSOM, LearningRateSchedule, Neighbourhood, SampleOrder
 
 PROTOCOL = "ridge2009"
@@ -76,6 +78,7 @@ class Ridge2009AffordanceLearner(BaseEstimator):
     training_clusters_ : (n_samples,) the KNN cluster label of each training sample.
     classifier_ : the refit SVC (a constant classifier when the training samples fall in one cluster).
     best_params_ : {"C", "gamma"} of the chosen grid point (empty for the constant classifier).
+    edge_params_ : the parameters ("C", "gamma") whose chosen value is the smallest or largest of its grid.
     cv_scores_ : (len(log2_C), len(log2_gamma)) mean cross-validated accuracy of each grid point.
     classes_ : ground-truth classes seen in ``y`` (only when ``y`` was given).
     cluster_classes_ : (n_clusters,) ground-truth class of each cluster (only when ``y`` was given).
@@ -189,7 +192,7 @@ class Ridge2009AffordanceLearner(BaseEstimator):
         self.cv_scores_ = np.full((len(self.log2_C), len(self.log2_gamma)), np.nan)
         present, counts = np.unique(labels, return_counts=True)
         if len(present) < 2:
-            self.best_params_ = {}
+            self.best_params_, self.edge_params_ = {}, []
             self.classifier_ = DummyClassifier(strategy="most_frequent").fit(P, labels)
             return
         n_splits = int(max(2, min(self.cv, counts.min())))
@@ -202,6 +205,8 @@ class Ridge2009AffordanceLearner(BaseEstimator):
                                                  for train, test in folds])
                 if self.cv_scores_[i, j] >= best:
                     best, self.best_params_ = self.cv_scores_[i, j], params
+        self.edge_params_ = edge_parameters(np.log2([self.best_params_["C"], self.best_params_["gamma"]]),
+                                            (self.log2_C, self.log2_gamma))
         self.classifier_ = SVC(kernel="rbf", **self.best_params_).fit(P, labels)
 
     def _name_clusters(self, y: np.ndarray) -> None:
@@ -274,6 +279,7 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(len(split.folds) + 1)]
 
     folds, scores = [], {name: [] for name in PAPER}
+    baseline_scores: dict[str, dict[str, list[float]]] = {name: {} for name in PAPER}
     confusion = {"recognition": np.zeros((len(classes),) * 2, int), "prediction": np.zeros((len(classes),) * 2, int)}
     for fold, fold_seed in zip(split.folds, seeds[:-1], strict=True):
         train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
@@ -287,11 +293,16 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
         }
         for name, value in values.items():
             scores[name].append(value)
+        fold_baselines, stumps = _baselines(feature_table, P, R, y, train, test, model, recognised)
+        for name, per_baseline in fold_baselines.items():
+            for baseline, value in per_baseline.items():
+                baseline_scores[name].setdefault(baseline, []).append(value)
         for key, guess in (("recognition", recognised_class), ("prediction", predicted_class)):
             np.add.at(confusion[key], ([classes.index(c) for c in y[test]], [classes.index(c) for c in guess]), 1)
         folds.append({
             "name": fold.name, "held_out": sorted(set(objects[test])), "n_train": len(train), "n_test": len(test),
-            **values, "svm": {k: float(v) for k, v in model.best_params_.items()},
+            **values, "svm": {k: float(v) for k, v in model.best_params_.items()}, "svm_edge": model.edge_params_,
+            "baselines": fold_baselines, "stumps": stumps,
             "cluster_classes": [str(c) for c in model.cluster_classes_],
         })
 
@@ -304,6 +315,8 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
                    "folds": values}
             for name, values in scores.items()
         },
+        "baselines": {name: baselines.summarise(per_baseline) for name, per_baseline in baseline_scores.items()},
+        "warnings": [line for line in [edge_summary(folds)] if line],
         "folds": folds,
         "confusion": {"labels": classes, **{key: matrix.tolist() for key, matrix in confusion.items()}},
         "provenance": collect({
@@ -316,6 +329,14 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
             "seed": seed, "quick": quick, "std": "population (ddof=0) over folds",
             "fold_seeds": "numpy SeedSequence(seed).spawn(n_folds + 1): one per fold, the last for the figure model",
             "learner": {key: list(value) if isinstance(value, tuple) else value for key, value in template.items()},
+            "baselines": {
+                "recognition": "fitted on the training part's result features and ground truth",
+                "prediction_clusters": "fitted on the training part's object features and the method's training "
+                                       "clusters, scored against the clusters the method recognises from the test "
+                                       "part's results",
+                "prediction_ground_truth": "fitted on the training part's object features and ground truth",
+                **baselines.DESCRIPTIONS["classification"],
+            },
         },
     }
     if quick:
@@ -326,6 +347,24 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     figures = _figures(out / "figures", overall, R, y, results)
     write_atomic(out / "results.md", _report(results, figures).encode())
     return results
+
+
+def _baselines(feature_table: Any, P: np.ndarray, R: np.ndarray, y: np.ndarray, train: np.ndarray,
+               test: np.ndarray, model: Ridge2009AffordanceLearner, recognised: np.ndarray
+               ) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, Any] | None]]:
+    """Each trivial baseline's accuracy on one fold, per metric, fitted on the training part only (1-NN after
+    the method's range normalisation), and the feature and threshold of each metric's stump."""
+    tasks = {
+        "recognition": ("effect", R, y[train], y[test]),
+        "prediction_clusters": ("object", P, model.training_clusters_, recognised),
+        "prediction_ground_truth": ("object", P, y[train], y[test]),
+    }
+    scores, stumps = {}, {}
+    for name, (view, X, labels, truth) in tasks.items():
+        predicted, fitted = baselines.fit_predict(baselines.classifiers(MinMaxScaler()), X[train], labels, X[test])
+        scores[name] = {baseline: float(np.mean(guess == truth)) for baseline, guess in predicted.items()}
+        stumps[name] = baselines.stump_rule(fitted[baselines.STUMP], feature_table.views[view])
+    return scores, stumps
 
 
 def check_table(feature_table: Any) -> None:
@@ -445,6 +484,7 @@ def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
         "# ridge2009: unsupervised affordances from object properties",
         "",
         *([f"> **{results['note']}**", ""] if "note" in results else []),
+        *(line for warning in results["warnings"] for line in (f"> **Warning:** {warning}.", "")),
         "Leave-one-object-out cross-validation; mean ± std over folds (population std).",
         "",
         "## Table 1, paper and ours",
@@ -457,6 +497,15 @@ def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
         "",
         *(f"- `{name}`: {title}" for name, title in METRIC_TITLES.items()),
         "",
+        "## Trivial baselines",
+        "",
+        "Accuracy on the same folds, each baseline fitted on the training part only.",
+        "",
+        *baselines.markdown_table(metrics, results["baselines"], lambda _, value: f"{100 * value:.2f} %",
+                                  results["folds"]),
+        "",
+        *(f"- {name}: {text}" for name, text in results["config"]["baselines"].items()),
+        "",
         "## Folds",
         "",
         "| fold | held out | train / test | recognition | prediction (clusters) | prediction (ground truth) "
@@ -465,6 +514,7 @@ def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
     ]
     for fold in results["folds"]:
         svm = f"{fold['svm']['C']:g}, {fold['svm']['gamma']:g}" if fold["svm"] else "constant"
+        svm += f" (grid edge: {', '.join(fold['svm_edge'])})" if fold["svm_edge"] else ""
         lines.append(
             f"| {fold['name']} | {', '.join(fold['held_out'])} | {fold['n_train']} / {fold['n_test']} "
             f"| {fold['recognition']:.3f} | {fold['prediction_clusters']:.3f} | {fold['prediction_ground_truth']:.3f} "

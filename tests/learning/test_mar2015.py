@@ -164,6 +164,45 @@ def test_learn_on_a_table(tmp_path: Path, table: Path, fixed_git: None) -> None:
         assert f"figures/{name}" in report
 
 
+def test_learn_reports_baselines_the_no_leak_loo_and_k_at_the_top(tmp_path: Path, table: Path, fixed_git: None,
+                                                                   small_budget: None) -> None:
+    results = mar2015.learn(tmp_path / "run", table=table, quick=True, seed=3)
+    metrics, baselines = results["metrics"], results["baselines"]
+    # Leave-one-out both ways: prototypes from all the data (the authors') and from the training tool-poses only.
+    for name in ("loo_accuracy_no_leak", "loo_rmse_no_leak"):
+        assert metrics[name]["paper"] is None and len(metrics[name]["folds"]) == 6
+    assert [f["held_out"] for f in results["folds"]["leave_one_out_no_leak"]] == [
+        f["held_out"] for f in results["folds"]["leave_one_out"]]
+    # Every fold metric has its baselines, with the summary of the per-fold values.
+    assert set(baselines) == {name for name in metrics if not name.startswith("k_best")}
+    for name, per_baseline in baselines.items():
+        expected = {"majority", "1-NN", "stump"} if name.endswith(("accuracy", "accuracy_no_leak")) and \
+            not name.startswith("action") else {"mean", "1-NN", "stump"}
+        assert set(per_baseline) == expected, name
+        for summary in per_baseline.values():
+            assert set(summary) == {"mean", "std", "folds"}
+            assert len(summary["folds"]) == len(metrics[name]["folds"])
+    fold = results["folds"]["prediction"][0]
+    assert fold["baselines"]["prediction_accuracy"]["1-NN"] == baselines["prediction_accuracy"]["1-NN"]["folds"][0]
+    assert fold["stumps"]["prediction_accuracy"]["feature"] in MAR2015.view_columns("tool")
+    assert baselines["prediction_accuracy"]["1-NN"]["mean"] == 1.0  # the synthetic poses are easy: 1-NN too
+    # The rMSE "mean" baseline is the training part's mean effect vector, predicted for every test trial.
+    loaded = read_table(table)
+    split = per_group_fraction(loaded, "tool_pose", 0.75, seed=0, name="prediction")
+    Y = cap_effects(loaded.view("effect"))
+    train, test = loaded.rows(split.folds[0].train), loaded.rows(split.folds[0].test)
+    expected_rmse = rmse(Y[test], np.broadcast_to(Y[train].mean(axis=0), Y[test].shape))
+    assert baselines["prediction_rmse"]["mean"]["mean"] == pytest.approx(expected_rmse)
+    # 6 tool-poses give K = 2 … 3; K_best = 3 is the top, so it reads "≥ 3" with a warning.
+    assert results["categories"]["k_best_labels"]["k_best"] == "≥ 3"
+    assert any(w.startswith("k_best is ≥ 3") for w in results["warnings"])
+    report = (tmp_path / "run" / "results.md").read_text()
+    assert "| ≥ 3 ±" in report and "> **Warning:** k_best is ≥ 3" in report
+    assert "## Trivial baselines" in report and "| `loo_accuracy_no_leak` |" in report
+    assert all(f"{key}: the SVM's grid-search optimum" in report
+               for key, folds in results["folds"].items() if any(f["svm_edge"] for f in folds))
+
+
 def test_learn_with_a_fixed_number_of_categories(tmp_path: Path, table: Path, fixed_git: None,
                                                   small_budget: None) -> None:
     results = mar2015.learn(tmp_path / "fixed", table=table, quick=True, seed=3, categories=2)

@@ -3,6 +3,8 @@ K_best recovery by the category discovery."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from sklearn.base import clone
@@ -10,7 +12,7 @@ from sklearn.cluster import KMeans
 from sklearn.metrics import adjusted_rand_score, davies_bouldin_score
 
 from learners.cluster_validity import davies_bouldin_batch, davies_bouldin_somtoolbox, davies_bouldin_standard
-from learners.mar2015_categories import CategoryDiscovery, batched_kmeans, nearest_prototype
+from learners.mar2015_categories import CategoryDiscovery, batched_kmeans, k_best_label, nearest_prototype
 
 # 1-D, three clusters: A = {0, 2} (c 1), B = {10, 12} (c 11), C = {20, 26} (c 23).
 TINY_X = np.array([[0.0], [2.0], [10.0], [12.0], [20.0], [26.0]])
@@ -173,6 +175,17 @@ def test_discovery_is_reproducible_and_independent_of_n_jobs() -> None:
     np.testing.assert_array_equal(one.cluster_centers_, two.cluster_centers_)
     again = clone(CategoryDiscovery(**params)).fit(Y)
     np.testing.assert_array_equal(one.labels_, again.labels_)
+
+
+def test_k_best_at_the_top_of_its_range_is_marked() -> None:
+    Y, _ = three_prototypes(per_category=20, seed=3)
+    with pytest.warns(UserWarning, match=r"K_best = 2 is the top of k_range \(2, 2\).*K_best ≥ 2"):
+        capped = CategoryDiscovery(k_range=(2, 2), n_rounds=3, n_init=2, random_state=0).fit(Y)
+    assert capped.at_k_max_ and k_best_label(capped.n_clusters_, 2) == "≥ 2"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # K_best inside the range: no warning
+        inside = CategoryDiscovery(k_range=(2, 5), n_rounds=5, n_init=2, random_state=0).fit(Y)
+    assert inside.n_clusters_ == 3 and not inside.at_k_max_ and k_best_label(3, 5) == "3"
 
 
 @pytest.mark.parametrize(("params", "message"), [

@@ -15,7 +15,7 @@ from sklearn.svm import SVC
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 import learners.grid_search as grid_search
-from learners.grid_search import RecursiveGridSearchSVC, ovr_fit_predict
+from learners.grid_search import RecursiveGridSearchSVC, edge_parameters, edge_summary, ovr_fit_predict
 
 
 def blobs(n_per_class: int = 20, n_classes: int = 3, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -50,6 +50,7 @@ def test_first_round_grid_is_the_specs(surface) -> None:
     assert len(search.search_rounds_) == 2
     # Every point ties, so the last one (largest C, then largest γ) wins both rounds.
     assert search.best_params_ == {"C": 2.0 ** (21 + 10), "gamma": 2.0 ** (19 + 10)}
+    assert search.edge_params_ == ["C", "gamma"]  # the corner of round two's grid: flagged
     second = search.search_rounds_[1]
     np.testing.assert_array_equal(second["log2_C"], np.linspace(11, 31, 9))
 
@@ -64,6 +65,7 @@ def test_search_climbs_towards_the_peak_of_a_smooth_surface(surface) -> None:
     np.testing.assert_allclose(steps, 5.0 / 2.0 ** np.arange(len(steps)))  # the step halves each round
     log2_c, log2_g = np.log2(search.best_params_["C"]), np.log2(search.best_params_["gamma"])
     assert abs(log2_c - peak[0]) <= steps[-1] and abs(log2_g - peak[1]) <= steps[-1]
+    assert search.edge_params_ == []  # an optimum inside the last grid is not flagged
     assert search.best_score_ == pytest.approx(max(r["scores"].max() for r in rounds))
     # With tol = 0 every round but the last improved, so the next is centred on its last best cell.
     for before, after in pairwise(rounds):
@@ -84,6 +86,18 @@ def test_search_picks_the_best_cell_and_stops_on_small_gains(surface) -> None:
     round_two = search.search_rounds_[1]
     i, j = np.argwhere(round_two["scores"] == round_two["scores"].max())[-1]  # the last tied cell
     assert search.best_params_ == {"C": 2.0 ** round_two["log2_C"][i], "gamma": 2.0 ** round_two["log2_gamma"][j]}
+
+
+def test_edge_flags_name_the_parameters_on_the_grid_boundary() -> None:
+    grid_c, grid_g = np.arange(-19, 22, 5), np.arange(-21, 20, 5)
+    assert edge_parameters((21.0, -1.0), (grid_c, grid_g)) == ["C"]
+    assert edge_parameters((-19.0, -21.0), (grid_c, grid_g)) == ["C", "gamma"]
+    assert edge_parameters((1.0, -1.0), (grid_c, grid_g)) == []
+    folds = [{"svm_edge": ["C"]}, {"svm_edge": []}, {"svm_edge": ["C", "gamma"]}]
+    assert "(C, gamma) in 2 of 3 folds" in edge_summary(folds)
+    assert edge_summary([{"svm_edge": []}]) is None
+    search = RecursiveGridSearchSVC().fit(np.zeros((4, 2)), np.zeros(4))  # one class: no grid, no flag
+    assert search.edge_params_ == []
 
 
 def test_ovr_on_a_precomputed_kernel_is_sklearns_one_vs_rest() -> None:

@@ -194,6 +194,37 @@ def test_whole_experiment_on_a_small_table(report) -> None:
     assert "91.56 %" in markdown and "figures/som_clusters.png" in markdown
 
 
+def test_report_carries_the_trivial_baselines(report) -> None:
+    out, results, _ = report
+    assert set(results["baselines"]) == set(results["metrics"])
+    for name, per_baseline in results["baselines"].items():
+        assert set(per_baseline) == {"majority", "1-NN", "stump"}
+        for baseline, summary in per_baseline.items():
+            assert summary["folds"] == [fold["baselines"][name][baseline] for fold in results["folds"]]
+            assert summary["mean"] == pytest.approx(np.mean(summary["folds"]))
+    # The majority is each fold's training majority: holding out one of 4 rolling and 4 sliding objects leaves
+    # the other class in the majority, wrong on every held-out push.
+    assert results["baselines"]["prediction_ground_truth"]["majority"]["folds"] == [0.0] * 8
+    assert results["baselines"]["recognition"]["stump"]["mean"] == 1.0  # the synthetic effects: one threshold
+    for fold in results["folds"]:
+        assert fold["stumps"]["recognition"]["feature"] in RIDGE2009.view_columns("effect")
+        assert fold["stumps"]["prediction_ground_truth"]["feature"] in RIDGE2009.view_columns("object")
+    markdown = (out / "results.md").read_text()
+    assert "## Trivial baselines" in markdown and "| `recognition` | 100.00 % |" in markdown
+    flagged = [fold for fold in results["folds"] if fold["svm_edge"]]
+    assert bool(results["warnings"]) == bool(flagged)
+    assert ("grid edge:" in markdown) == bool(flagged)
+
+
+def test_an_svm_optimum_on_the_grid_edge_is_flagged(fitted) -> None:
+    learner, (P, R, y, _) = fitted
+    assert learner.edge_params_ == [name for name, value, grid in (
+        ("C", learner.best_params_["C"], learner.log2_C), ("gamma", learner.best_params_["gamma"], learner.log2_gamma))
+        if np.log2(value) in (min(grid), max(grid))]
+    single_c = clone(learner).set_params(log2_C=(0,), log2_gamma=(-3, -2, -1, 0, 1)).fit(P, R, y)
+    assert "C" in single_c.edge_params_  # a one-value axis: its only value is its edge
+
+
 def test_same_table_and_seed_give_identical_results_bytes(report, table_path: Path, tmp_path: Path) -> None:
     out, _, _ = report
     ridge2009.learn(tmp_path, table=table_path, seed=0)

@@ -2,7 +2,15 @@
 
 A bar's carriage returns turn a log file into one unreadable line, and a bar hidden when stderr is not a
 terminal leaves a long run silent. :func:`progress` draws the bar when stderr is a terminal and otherwise
-writes one line per finished step (every ``ceil(total / MAX_LINES)`` steps for long runs, and the last).
+writes one line per finished step (every ``ceil(total / MAX_LINES)`` steps for long runs, and the last), as
+``"<verb> <what>: 3/8 trials (12.3 s)"``: never ``afford: ...``, the prefix of warnings and of the one error
+line of a refused request. A run with nothing left to do reports nothing, so a request refused before any
+work leaves stderr with its error line alone.
+
+Library code that is not a verb of its own (the learners' folds, rounds and grid searches) reports through
+:func:`steps`, which is silent unless the verb running it turned :func:`reporting` on: the learners stay quiet
+when used as a library. :func:`labelled` names the runs started inside it (the closed loop's sessions by
+tool-pose).
 """
 
 from __future__ import annotations
@@ -11,13 +19,20 @@ import math
 import sys
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from typing import Protocol, TextIO
 
 from tqdm import tqdm
 
 MAX_LINES = 100
 """At most about this many lines for one redirected run."""
+
+
+class _Switches:
+    """What the running verb set: module-wide rather than context variables, so joblib's threads see it too."""
+
+    reporting = False
+    label = ""
 
 
 class Progress(Protocol):
@@ -42,13 +57,49 @@ class _Lines:
                   file=self.stream, flush=True)
 
 
+class _Silent:
+    """Progress that reports nothing."""
+
+    def update(self, steps: int = 1) -> None:
+        """Ignore the steps."""
+
+
 @contextmanager
 def progress(total: int, desc: str, *, unit: str = "trial", initial: int = 0,
              stream: TextIO | None = None) -> Iterator[Progress]:
     """Report the ``total`` steps of a run (``initial`` already done) on ``stream`` (stderr)."""
     stream = stream or sys.stderr
-    if stream.isatty():
+    desc = f"{desc} {_Switches.label}" if _Switches.label else desc
+    if total <= initial:
+        yield _Silent()
+    elif stream.isatty():
         with tqdm(total=total, initial=initial, unit=unit, desc=desc, file=stream) as bar:
             yield bar
     else:
         yield _Lines(total, desc, unit, initial, stream)
+
+
+def steps(total: int, desc: str, *, unit: str) -> AbstractContextManager[Progress]:
+    """:func:`progress` while a verb is :func:`reporting`, else a run that reports nothing."""
+    return progress(total, desc, unit=unit) if _Switches.reporting else nullcontext(_Silent())
+
+
+@contextmanager
+def reporting() -> Iterator[None]:
+    """Let the library code run inside report its :func:`steps` (a verb's own run, not a library call's)."""
+    before, _Switches.reporting = _Switches.reporting, True
+    try:
+        yield
+    finally:
+        _Switches.reporting = before
+
+
+@contextmanager
+def labelled(label: str) -> Iterator[None]:
+    """Add ``label`` to the description of each run started inside (``record mar2015 hammer-left``)."""
+    before = _Switches.label
+    _Switches.label = f"{before} {label}".strip()
+    try:
+        yield
+    finally:
+        _Switches.label = before

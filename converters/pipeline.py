@@ -26,13 +26,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 from afford_data import provenance
 from afford_data.errors import AffordError, InputError
 from afford_data.executors import make_executor
 from afford_data.interrupts import sigterm_as_interrupt
 from afford_data.locking import exclusive
+from afford_data.progress import progress
 from afford_data.reader import Bag, open_bag
 from afford_data.schemas import TableSchema
 from afford_data.tables import read_table, write_table
@@ -153,6 +152,8 @@ class _Plan:
     windows: tuple[TrialWindow, ...] = ()
     error: str | None = None
     damage: str | None = None
+    topics: str | None = None
+    """Why the bag's topics cannot serve the converter (wrong types, missing topics): each trial fails so."""
 
 
 @dataclass(frozen=True)
@@ -195,18 +196,18 @@ def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: P
     with sigterm_as_interrupt(), exclusive(out.with_name(out.name + LOCK_SUFFIX), f"table {out}"), \
             make_executor(executor, workers=workers, address=address, native_threads=NATIVE_THREADS) as pool:
         plans = [outcome.value if outcome.ok else _Plan(found[outcome.index], error=outcome.error)
-                 for outcome in pool.imap_unordered(_plan_input, [(s, map_arg) for s in found])]
+                 for outcome in pool.imap_unordered(_plan_input, [(s, map_arg, converter) for s in found])]
         digests = {plan.source.name: plan.digest for plan in plans if plan.error is None}
         if not force:
             _refuse_other_table(out, converter.protocol, digests, map_text)
         tasks = [(_Task(converter, source, window, map_arg), key, label)
                  for source, window, key, label in collector.schedule(plans)]
-        with tqdm(total=len(tasks), unit="trial", desc=f"convert {converter.protocol}", disable=None) as progress:
+        with progress(len(tasks), f"convert {converter.protocol}") as bar:  # after planning: a refusal is quiet
             for outcome in pool.imap_unordered(_convert_task, [task for task, _, _ in tasks]):
                 task, key, label = tasks[outcome.index]
                 collector.converted(task.source, key, label,
                                     outcome.value if outcome.ok else _Converted(None, str(outcome.error)))
-                progress.update()
+                bar.update()
         summary = collector.summary(out, allow_failures)
         if not collector.kept:
             first = summary.failures[0] if summary.failures else Failure("inputs", "no trials found")
@@ -288,6 +289,8 @@ class _Collector:
                 if not window.complete:
                     self.failures.append(Failure(label, "the recording ends before the trial's trial_end event "
                                                         "(truncated or unfinished)"))
+                elif plan.topics is not None:
+                    self.failures.append(Failure(label, plan.topics))
                 elif (row := self.cache.get(key)) is not None:
                     self.counts["cached"] += self._keep(label, row)
                 else:
@@ -410,14 +413,14 @@ def _label(source: _Input, window: TrialWindow, trials: int) -> str:
     return f"{source.name}#trial{index}"
 
 
-def _plan_input(item: tuple[_Input, str | None]) -> _Plan:
-    """Executor task: hash one input and list its trials."""
-    source, topic_map = item
+def _plan_input(item: tuple[_Input, str | None, Converter]) -> _Plan:
+    """Executor task: hash one input, list its trials and check its topics against the converter's."""
+    source, topic_map, converter = item
     try:
         digest = provenance.sha256_file(source.path) if source.path.is_file() else _directory_digest(source.path)
         with open_bag(source.path, topic_map) as bag:
             windows = tuple(trial_windows(bag))
-            return _Plan(source, digest, windows, damage=_damage(bag))
+            return _Plan(source, digest, windows, damage=_damage(bag), topics=_topic_problem(bag, converter))
     except (InputError, OSError) as error:
         return _Plan(source, error=str(error))
 
@@ -429,18 +432,23 @@ def _directory_digest(path: Path) -> str:
     return digest.hexdigest()
 
 
+def _topic_problem(bag: Bag, converter: Converter) -> str | None:
+    """Why ``bag``'s topics cannot serve ``converter`` (types first, then missing topics), or None."""
+    if wrong := type_errors(bag.topics, converter.topic_types):
+        return f"{'; '.join(wrong)} (check the types of the topics --topic-map renames)"
+    if missing := [t for t in converter.required_topics if t not in bag.topics]:
+        return (f"missing required topic{'s' * (len(missing) > 1)} {', '.join(missing)} "
+                f"(has {', '.join(sorted(bag.topics)) or 'none'}; map other names with --topic-map)")
+    return None
+
+
 def _convert_task(task: _Task) -> _Converted:
-    """Executor task: one trial's row, or the reason it could not be converted."""
+    """Executor task: one trial's row, or the reason it could not be converted (its topics were checked when
+    its input was planned)."""
     converter = task.converter
     try:
         with open_bag(task.source.path, task.topic_map) as bag:
             try:
-                if wrong := type_errors(bag.topics, converter.topic_types):
-                    raise TrialError(f"{'; '.join(wrong)} (check the types of the topics --topic-map renames)")
-                if missing := [t for t in converter.required_topics if t not in bag.topics]:
-                    raise TrialError(f"missing required topic{'s' * (len(missing) > 1)} {', '.join(missing)} "
-                                     f"(has {', '.join(sorted(bag.topics)) or 'none'}; map other names with "
-                                     "--topic-map)")
                 row = converter.convert_trial(bag, task.window)
                 if lost := bag.losses(converter.required_topics, task.window.start_ns, task.window.end_ns):
                     raise TrialError(f"required topics lost messages to damage: {'; '.join(lost)}")

@@ -69,7 +69,7 @@ def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path 
     """Run ``protocol``'s experiment; by default on its published v1 dataset. ``categories`` fixes the number
     of affordance categories of a protocol that discovers them (mar2015). A published ``dataset`` is used
     only when its files have the sha256s its data card lists (an edited split manifest is refused)."""
-    from afford_data import datasets
+    from afford_data import datasets, progress
 
     module = registry.module(protocol, "learners")
     options: dict[str, Any] = {}
@@ -86,7 +86,8 @@ def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path 
                              f"or run `afford reproduce {protocol}`")
     if dataset is not None:
         datasets.verify_published(dataset)
-    return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed, **options)
+    with progress.reporting():  # the learners' folds, discovery and grid search, on stderr
+        return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed, **options)
 
 
 QUICK_RECORDING: dict[str, dict[str, Any]] = {"mar2015": {"trials_per_pose": 3}}

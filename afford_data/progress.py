@@ -18,11 +18,13 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import AbstractContextManager, contextmanager, nullcontext
-from typing import Protocol, TextIO
+from typing import Protocol, TextIO, TypeVar
 
 from tqdm import tqdm
+
+T = TypeVar("T")
 
 MAX_LINES = 100
 """At most about this many lines for one redirected run."""
@@ -82,6 +84,18 @@ def progress(total: int, desc: str, *, unit: str = "trial", initial: int = 0,
 def steps(total: int, desc: str, *, unit: str) -> AbstractContextManager[Progress]:
     """:func:`progress` while a verb is :func:`reporting`, else a run that reports nothing."""
     return progress(total, desc, unit=unit) if _Switches.reporting else nullcontext(_Silent())
+
+
+def tracked(items: Iterable[T], desc: str, *, unit: str, total: int | None = None) -> Iterator[T]:
+    """Yield ``items``, each one a step of :func:`steps` once the loop's body for it is done (``total``:
+    their number, when ``items`` has no length; a loop that breaks early stops the report there)."""
+    if total is None:
+        listed = list(items)
+        items, total = listed, len(listed)
+    with steps(total, desc, unit=unit) as bar:
+        for item in items:
+            yield item
+            bar.update()
 
 
 @contextmanager

@@ -31,6 +31,8 @@ from sklearn.svm import SVC
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
+from afford_data.progress import tracked
+
 
 class RecursiveGridSearchSVC(ClassifierMixin, BaseEstimator):
     """One-vs-rest RBF SVC with C and γ chosen by the recursive grid search described above.
@@ -87,7 +89,7 @@ class RecursiveGridSearchSVC(ClassifierMixin, BaseEstimator):
             folds = list(StratifiedKFold(n_splits, shuffle=True, random_state=seed).split(X, y))
         squared = euclidean_distances(X, squared=True)
         centre, step, best = (float(self.log2_C), float(self.log2_gamma)), float(self.step), 0.0
-        for _ in range(self.max_rounds):
+        for _ in tracked(range(self.max_rounds), "grid search", unit="round"):  # early stop: fewer
             span, step = step, step / 2
             offsets = np.linspace(-span, span, self.n_points)
             log2_C, log2_gamma = centre[0] + offsets, centre[1] + offsets

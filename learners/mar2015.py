@@ -25,6 +25,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin, clone
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
+from afford_data.progress import tracked
 from learners import baselines
 from learners.grid_search import RecursiveGridSearchSVC, edge_summary
 from learners.mar2015_categories import CategoryDiscovery, batched_kmeans, k_best_label, nearest_prototype
@@ -223,7 +224,8 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
         def metric_name(name: str, prefix: str = prefix, suffix: str = suffix) -> str:
             return name if name.startswith("action") else f"{prefix}_{name}{suffix}"
 
-        for fold, fold_seed in zip(splits[split_key][0].folds, fold_seeds[split_key], strict=True):
+        for fold, fold_seed in tracked(zip(splits[split_key][0].folds, fold_seeds[split_key], strict=True),
+                                       f"learn mar2015 {key}", unit="fold"):
             train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
             fitted = model(fold_seed, prototypes).fit(X[train], Y[train])
             with_actions = split_key == "prediction"

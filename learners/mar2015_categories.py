@@ -18,6 +18,7 @@ from joblib import Parallel, delayed
 from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
+from afford_data.progress import tracked
 from learners.cluster_validity import VARIANTS, Variant, davies_bouldin_batch
 
 
@@ -168,9 +169,11 @@ class CategoryDiscovery(ClusterMixin, BaseEstimator):
         k_values = self._check_params(len(X))
         # One seed per K, drawn up front, so the result does not depend on n_jobs.
         seeds = check_random_state(self.random_state).randint(np.iinfo(np.int32).max, size=len(k_values))
-        per_k = Parallel(n_jobs=self.n_jobs, prefer="threads")(  # numpy releases the GIL
+        rounds = Parallel(n_jobs=self.n_jobs, prefer="threads", return_as="generator")(  # numpy releases the GIL
             delayed(_rounds)(X, int(k), self.n_rounds, self.n_init, self.max_iter, int(seed))
             for k, seed in zip(k_values, seeds, strict=True))
+        per_k = list(tracked(rounds, f"category discovery ({self.n_rounds} rounds)", unit="K value",
+                             total=len(k_values)))
         scores = {variant: np.stack([r[2][variant] for r in per_k], axis=1) for variant in VARIANTS}
         self.k_values_ = k_values
         self.db_scores_ = scores

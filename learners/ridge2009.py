@@ -27,6 +27,7 @@ from sklearn.preprocessing import MinMaxScaler
 from sklearn.svm import SVC
 from sklearn.utils.validation import check_array, check_is_fitted, check_random_state, check_scalar, validate_data
 
+from afford_data.progress import tracked
 from learners import baselines
 from learners.grid_search import edge_parameters, edge_summary
 from learners.som import HexSOM, LearningRateSchedule, Neighbourhood, SampleOrder
@@ -281,7 +282,7 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     folds, scores = [], {name: [] for name in PAPER}
     baseline_scores: dict[str, dict[str, list[float]]] = {name: {} for name in PAPER}
     confusion = {"recognition": np.zeros((len(classes),) * 2, int), "prediction": np.zeros((len(classes),) * 2, int)}
-    for fold, fold_seed in zip(split.folds, seeds[:-1], strict=True):
+    for fold, fold_seed in tracked(zip(split.folds, seeds[:-1], strict=True), "learn ridge2009", unit="fold"):
         train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
         model = Ridge2009AffordanceLearner(random_state=fold_seed, **overrides).fit(P[train], R[train], y[train])
         predicted, recognised = model.predict(P[test]), model.predict_effect(R[test])

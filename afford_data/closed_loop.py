@@ -65,6 +65,7 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
     ``{"metrics": {name: {"mean", "std", "paper", "folds"}}, "online": {...}}`` (JSON-able; the same inputs
     and seed give the same result); trials whose tool view does not convert are listed under ``failures``.
     """
+    from afford_data.progress import labelled
     from afford_data.tables import read_table
     from recorder.session import recording_executor
 
@@ -81,12 +82,13 @@ def run_online_experiment(dataset: Path, out: Path, *, trials_per_pose: int | No
     config = recorder.make_config(quick=quick, trials_per_pose=n_trials, **rig_options)
     seeds = {f"{tool}/{pose}": session_seed(seed, f"{tool}/{pose}") for tool, pose in tool_poses}
     with recording_executor(executor, workers, address) as pool:  # one pool (and its start-up) for all
-        sessions = [
-            recorder.record_session(out / RECORDINGS_DIR / f"{tool}-{pose}", seed=seeds[f"{tool}/{pose}"],
-                                    workers=workers, executor=executor, address=address, quick=quick, tools=tool,
-                                    poses=pose, trials_per_pose=n_trials, pool=pool, **rig_options)
-            for tool, pose in tool_poses
-        ]
+        sessions = []
+        for tool, pose in tool_poses:
+            with labelled(f"{tool}-{pose}"):  # each session's progress names its tool-pose
+                sessions.append(recorder.record_session(
+                    out / RECORDINGS_DIR / f"{tool}-{pose}", seed=seeds[f"{tool}/{pose}"], workers=workers,
+                    executor=executor, address=address, quick=quick, tools=tool, poses=pose,
+                    trials_per_pose=n_trials, pool=pool, **rig_options))
     summary = converter.convert(sessions, out / TABLE_FILE, workers=workers, executor=executor, address=address,
                                 allow_failures=True)
     table = read_table(out / TABLE_FILE)

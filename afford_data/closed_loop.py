@@ -140,7 +140,7 @@ def _rig_options(recorder: Any, rig: Mapping[str, Any]) -> dict[str, Any]:
     config = recorder.Config.from_json(dict(rig))
     return {"resolution": config.resolution, "pull_speed": config.pull_speed,
             "grasp_turn": config.grasp_turn_deg, "tracker_noise": config.tracker_noise,
-            "render": config.render, "image_codec": config.image_codec}
+            "render": config.render, "image_codec": config.image_codec, "tool_set": config.tool_set}
 
 
 def _act(model: Any, table: Any, recorder: Any, learner: Any, config: Any) -> list[dict[str, Any]]:

@@ -1,17 +1,20 @@
 """mar2015: the tool-pulling experiment of Mar, Tikhanoff, Metta & Natale (ICRA 2015), sections II-A to II-C.
 
-A hand holds one of seven tools (:mod:`recorder.tools`: ``stick``, ``hook``, ``crook``, ``double_hook``,
-``rake``, ``fork``, ``blade``) in one of three grasps (``left``, ``front``, ``right``): 21 tool-poses. The
-hand and its tool are one kinematic body (:mod:`recorder.hand`); the robot's eye is a camera in its head at
-the near edge of the table. A trial is one affordance vector:
+A hand holds one of seven tools of a tool set (:mod:`recorder.tools`, ``--tool-set``): ``ours`` (``stick``,
+``hook``, ``crook``, ``double_hook``, ``rake``, ``fork``, ``blade``; the default, datasets v1) or ``paper``
+(the authors' simulated ``flatTop``, ``Stick``, ``Lstick``, ``hoe``, ``rake``, ``hook``, ``hoe2`` with their
+grasp and 5 cm, 1 kg cube), in one of three grasps (``left``, ``front``, ``right``): 21 tool-poses. The
+hand and its tool are one dynamic body driven with finite stiffness (:mod:`recorder.hand`); the robot's eye
+is a camera in its head at the near edge of the table. A trial is one affordance vector:
 
 1. **Tool view.** The hand brings the tool before the eye in a view pose whose position and orientation are
    randomised a little (seeded), the eye turns to it and captures one image; the hand centre and the
    tooltip (known from the kinematics) are published in the eye's optical frame.
 2. **Eleven pulls**, approach offsets −5 … +5 cm in 1 cm steps (+ is to the robot's left). For each, the eye
-   (turned back to the table) captures the cube; the hand moves the tooltip 10 cm above the point 3 cm
-   behind the cube's tracked position (the true one plus tracker noise) plus the offset, lowers it to
-   just above the table (stopping on top of the cube where a part of the tool would come down on it),
+   (turned back to the table) captures the cube; the hand moves the tooltip above the point 3 cm behind
+   the cube's tracked position (the true one plus tracker noise) plus the offset (``ours``: 10 cm above,
+   the tool upright; ``paper``: 5 cm, the handle horizontal), lowers it (``ours``: to just above the table;
+   ``paper``: to 5 − |offset|/2 cm), a tool that comes down on the cube pressing on it through contact,
    drags it 20 cm towards the robot, lifts it and moves back out of sight. When the cube has come to rest
    the eye captures it again, and the cube is put back near its home position.
 
@@ -19,7 +22,7 @@ Only the tool view and the before/after cube images are rendered; physics runs u
 effect of a pull is the cube's planar displacement (spec §6.1), measured by the converter from the images.
 
 Geometry (metres, ``table`` frame: origin at the workspace centre on the table surface, z up, x away from
-the robot, y to its left): eye at (-0.50, 0, 0.40); cube (3.5 cm, 40 g) home at (0, 0) plus 1 cm seeded
+the robot, y to its left): eye at (-0.50, 0, 0.40); cube (``ours`` 3.5 cm, 40 g) home at (0, 0) plus 1 cm seeded
 jitter per trial; the hand rests at (-0.30, -0.45, 0.50), out of the eye's view.
 
 Topics (``camera_left_optical`` is the eye's optical frame, which moves as the head turns; types written
@@ -82,26 +85,23 @@ from recorder.hand import Hand
 from recorder.scene import DEFAULT_RENDER, Stage, StageSpec, add_render_arguments, check_image_codec, render_preset
 from recorder.sensors import Camera, CameraSpec
 from recorder.session import TrialTask, parse_resolution, record_protocol_session
+from recorder.tools import DEFAULT_TOOL_SET
 
 PROTOCOL = "mar2015"
 OFFSETS_M: tuple[float, ...] = tuple(round(cm / 100.0, 2) for cm in range(-5, 6))
 """The eleven lateral approach offsets of a trial (m; + is to the robot's left)."""
 TOOL_NAMES: tuple[str, ...] = tuple(tools.TOOLS)
 POSE_NAMES: tuple[str, ...] = tuple(tools.POSES)
-QUICK_TOOLS = ("stick", "hook", "rake")
-CUBE_SIZE, CUBE_MASS, CUBE_FRICTION = 0.035, 0.04, (0.50, 0.40)
-CUBE_COLOUR = (0.12, 0.62, 0.18)
+QUICK_TOOLS = tools.TOOL_SETS[tools.DEFAULT_TOOL_SET].quick
 CUBE_HOME = (0.0, 0.0)
 CUBE_JITTER, CUBE_YAW_DEG = 0.01, 5.0
 """Per-trial placement noise of the cube home: position sigma (m) and yaw sigma (degrees)."""
 PUT_BACK_JITTER, PUT_BACK_YAW_DEG = 0.003, 3.0
 TRACKER_NOISE = 0.002
 """Default sigma (m) of the tracked cube position the approach aims at (``Config.tracker_noise``)."""
-BEHIND, DRAG, APPROACH_HEIGHT = 0.03, 0.20, 0.10
-TOOLTIP_HEIGHT = 0.003 + tools.HEIGHT / 2
-"""Tooltip height above the table while pulling: the end-effector's bars clear the table by 3 mm."""
-STOP_GAP = 0.002
-"""The lowering stops when the tool comes this close (m) to the cube."""
+BEHIND, DRAG = 0.03, 0.20
+"""The tooltip aims this far beyond the tracked cube centre and drags this far towards the robot (m); the
+heights of the approach and the drag are the tool set's (:class:`recorder.tools.ToolSet`)."""
 TRANSIT_SPEED, LOWER_SPEED, LIFT_SPEED = 0.5, 0.08, 0.15
 SETTLE_S, REST_SPEED, REST_SPIN, REST_S, MAX_WAIT_S = 0.2, 0.002, 0.05, 0.1, 1.5
 STATE_RATE = 30
@@ -123,7 +123,8 @@ class Config:
     noises of a trial: ``grasp_turn_deg``, the sigma (degrees) of how far each hand-over turns the tool about
     its handle away from the grasp's nominal orientation (0: every trial holds it exactly; the tooltip stays
     put either way), and ``tracker_noise``, the sigma (m) of the cube position each approach aims at; and the
-    render preset and how the eye's images are stored."""
+    render preset and how the eye's images are stored; ``tool_set`` names the tools, grasps and cube
+    (:data:`recorder.tools.TOOL_SETS`)."""
 
     tools: tuple[str, ...] = TOOL_NAMES
     poses: tuple[str, ...] = POSE_NAMES
@@ -135,6 +136,7 @@ class Config:
     tracker_noise: float = TRACKER_NOISE
     render: str = DEFAULT_RENDER
     image_codec: str = "raw"
+    tool_set: str = DEFAULT_TOOL_SET
 
     @property
     def tool_poses(self) -> list[tuple[str, str]]:
@@ -168,8 +170,9 @@ class Config:
                 raise InputError(f"{name} needs at least one name")
             if len(set(values)) != len(values):
                 raise InputError(f"{name} lists a name twice: {','.join(values)}")
+        tool_set = tools.tool_set(self.tool_set)
         for tool in self.tools:
-            tools.get(tool)
+            tool_set.get(tool)
         for pose in self.poses:
             tools.grasp_yaw(pose)
         if self.trials_per_pose < 1:
@@ -199,8 +202,14 @@ QUICK = Config(tools=QUICK_TOOLS, trials_per_pose=1, resolution=(320, 240))
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The protocol's options of ``afford record mar2015``."""
     group = parser.add_argument_group("mar2015 options")
-    group.add_argument("--tools", metavar="NAMES", help=f"comma-separated tools (default all: "
-                                                        f"{','.join(tools.TOOLS)}; --quick {','.join(QUICK_TOOLS)})")
+    group.add_argument("--tools", metavar="NAMES", help="comma-separated tools of the tool set (default all; "
+                                                        "--quick: " + "; ".join(
+                                                            f"{s.name} {','.join(s.quick)}"
+                                                            for s in tools.TOOL_SETS.values()) + ")")
+    group.add_argument("--tool-set", metavar="NAME",
+                       help="paper: the authors' seven simulated tools, their grasp and their 5 cm, 1 kg cube; "
+                            f"ours: our own seven (default {tools.DEFAULT_TOOL_SET}: datasets v1 were recorded "
+                            "with it; the default switches to paper when v2 is cut)")
     group.add_argument("--poses", metavar="NAMES",
                        help=f"comma-separated grasps (default all: {','.join(tools.POSES)})")
     group.add_argument("--trials-per-pose", type=int, metavar="N",
@@ -218,10 +227,14 @@ def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None
                 poses: str | Sequence[str] | None = None, trials_per_pose: int | None = None,
                 resolution: str | tuple[int, int] | None = None, pull_speed: float | None = None,
                 grasp_turn: float | None = None, tracker_noise: float | None = None, render: str | None = None,
-                image_codec: str | None = None) -> Config:
-    """The session config from the protocol options (None = the default, or the --quick default)."""
+                image_codec: str | None = None, tool_set: str | None = None) -> Config:
+    """The session config from the protocol options (None = the default, or the --quick default; without
+    ``tools``, those of the tool set)."""
     config = QUICK if quick else DEFAULT
     changes: dict[str, Any] = {}
+    if tool_set is not None:
+        chosen = _tool_set(tool_set)
+        changes.update(tool_set=tool_set, tools=chosen.quick if quick else tuple(chosen.tools))
     if tools is not None:
         changes["tools"] = _names(tools)
     if poses is not None:
@@ -250,6 +263,11 @@ def record_session(out: Path, *, seed: int = 0, workers: int = 1, executor: str 
     its 21 sessions on one); returns the session directory."""
     return record_protocol_session(out, PROTOCOL, make_config, seed=seed, workers=workers, executor=executor,
                                    address=address, quick=quick, options=options, pool=pool)
+
+
+def _tool_set(name: str) -> tools.ToolSet:
+    """:func:`recorder.tools.tool_set` (``make_config``'s ``tools`` argument hides the module)."""
+    return tools.tool_set(name)
 
 
 def _names(value: str | Sequence[str]) -> tuple[str, ...]:
@@ -283,19 +301,22 @@ class Trial(Episode):
 
     def __init__(self, config: Config, tool: str, pose: str, seed: int, *, render: bool = True) -> None:
         self.config = config
-        self.tool = tools.get(tool)
+        self.tool_set = tools.tool_set(config.tool_set)
+        self.tool = self.tool_set.get(tool)
         self.pose = pose
         self.rng = np.random.default_rng(seed)
         self.stage = Stage(StageSpec(), render=render, preset=render_preset(config.render))
-        self.cube_spec = cube_spec()
+        self.cube_spec = cube_spec(self.tool_set)
         self.cube = objects.build(self.stage.scene, self.cube_spec, render=render)
         self.cube_body = objects.body_of(self.cube)
         self.home = self._placement(CUBE_HOME, CUBE_JITTER, CUBE_YAW_DEG)
         self._put_cube(self.home)
         # Drawn only when it varies, so sessions recorded before the option existed resume unchanged.
         self.grasp_turn_deg = float(self.rng.normal(0.0, config.grasp_turn_deg)) if config.grasp_turn_deg else 0.0
-        self.hand = Hand(self.stage, self.tool, pose, turn_deg=self.grasp_turn_deg, render=render)
-        self.hand.place(sapien.Pose(list(self.stage.to_world(REST))))
+        self.hand = Hand(self.stage, self.tool, pose, turn_deg=self.grasp_turn_deg, render=render,
+                         tool_set=self.tool_set)
+        self.hand.touch(self.cube)
+        self.hand.place(self._rest())
         self.eye = Camera(self.stage, eye_camera(config)) if render else None
         self.phase = "trial_start"
         self.pull_index: int | None = None
@@ -309,9 +330,11 @@ class Trial(Episode):
         return {
             "tool": self.tool.name, "tool_description": self.tool.description, "pose": self.pose,
             "tool_pose": f"{self.tool.name}/{self.pose}", "offsets_m": list(OFFSETS_M),
-            "cube": {"size": CUBE_SIZE, "home": np.round(self.home.p, 6).tolist(), "frame": FRAMES["table"]},
+            "tool_set": self.tool_set.name,
+            "cube": {"size": self.tool_set.cube.size, "home": np.round(self.home.p, 6).tolist(),
+                     "frame": FRAMES["table"]},
             "behind_m": BEHIND, "drag_m": DRAG, "pull_speed": self.config.pull_speed,
-            "tooltip_in_hand": list(tools.TOOLTIP_IN_HAND), "grasp_turn_deg": round(self.grasp_turn_deg, 6),
+            "tooltip_in_hand": np.round(self.hand.grasp.p, 6).tolist(), "grasp_turn_deg": round(self.grasp_turn_deg, 6),
             "image": {"width": self.config.resolution[0], "height": self.config.resolution[1]},
         }
 
@@ -358,10 +381,7 @@ class Trial(Episode):
         jitter = _random_rotation(self.rng, np.deg2rad(VIEW_JITTER_DEG))
         rotation = jitter @ rotation
         middle = np.asarray(EYE) + VIEW_DISTANCE * gaze + self.rng.normal(0.0, VIEW_JITTER, 3)
-        hand = middle + rotation @ np.array([0.0, 0.0, tools.GRIP / 2])
-        matrix = np.eye(4)
-        matrix[:3, :3], matrix[:3, 3] = rotation, self.stage.to_world(hand)
-        return sapien.Pose(matrix)
+        return self.hand.hand_for_view(self.stage.to_world(middle), rotation)
 
     def pull(self, index: int, offset: float, observer: Observer) -> float:
         """One pull from lateral ``offset`` (m); returns the cube's planar displacement (simulator truth)."""
@@ -369,15 +389,19 @@ class Trial(Episode):
         self._enter("pre_capture", observer)
         before = self.cube.pose.p.copy()
         tracked = self.stage.to_table(before)[:2] + self.rng.normal(0.0, self.config.tracker_noise, 2)
-        target = self.stage.to_world([tracked[0] + BEHIND, tracked[1] + offset, TOOLTIP_HEIGHT])
+        aim = (tracked[0] + BEHIND, tracked[1] + offset)
+        target = self.stage.to_world([*aim, self.tool_set.tip_height(offset)])
+        approach = self.tool_set.approach_height_m
+        orientation = self.hand.pull_orientation(aim)
+        lowered = self.hand.hand_for_tooltip(target, orientation)
         self._enter("action_start", observer)
-        self.hand.move_to(self.hand.hand_for_tooltip(np.add(target, [0.0, 0.0, APPROACH_HEIGHT])), TRANSIT_SPEED)
+        self.hand.move_to(self.hand.hand_for_tooltip(np.add(target, [0.0, 0.0, approach]), orientation), TRANSIT_SPEED)
         self._until(lambda: self.hand.idle, observer)
-        self.hand.move_to(self.hand.hand_for_tooltip(target), LOWER_SPEED)
-        self._until(lambda: self.hand.idle or self.hand.comes_down_on(self.cube, STOP_GAP), observer)
-        self.hand.stop()
-        self.hand.move_to(sapien.Pose(list(self.hand.commanded.p - [DRAG, 0.0, 0.0])), self.config.pull_speed)
-        self.hand.move_to(sapien.Pose(list(self.hand.commanded.p - [DRAG, 0.0, -APPROACH_HEIGHT])), LIFT_SPEED)
+        # Lowered, dragged and lifted by the hand's drive: a tool that comes down on the cube presses on it and
+        # the contact decides what the drag does (recorder.hand).
+        self.hand.move_to(lowered, LOWER_SPEED)
+        self.hand.move_to(sapien.Pose(list(lowered.p - [DRAG, 0.0, 0.0]), list(lowered.q)), self.config.pull_speed)
+        self.hand.move_to(sapien.Pose(list(lowered.p - [DRAG, 0.0, -approach]), list(lowered.q)), LIFT_SPEED)
         self.hand.move_to(self._rest(), TRANSIT_SPEED)
         self._until(lambda: self.hand.idle, observer)
         self._enter("action_end", observer)
@@ -393,13 +417,14 @@ class Trial(Episode):
     # --- helpers ------------------------------------------------------------------------------------
 
     def _rest(self) -> sapien.Pose:
-        return sapien.Pose(list(self.stage.to_world(REST)))
+        """The hand between actions: at :data:`REST`, oriented for a pull at the cube home."""
+        return sapien.Pose(list(self.stage.to_world(REST)), list(self.hand.pull_orientation(CUBE_HOME).q))
 
     def _placement(self, centre: Sequence[float], sigma: float, yaw_sigma_deg: float) -> sapien.Pose:
         """A cube pose (table frame) near ``centre`` (x, y), a hair above the table so it settles onto it."""
         dx, dy = self.rng.normal(0.0, sigma, 2)
         yaw = np.deg2rad(self.rng.normal(0.0, yaw_sigma_deg))
-        position = [float(centre[0]) + dx, float(centre[1]) + dy, CUBE_SIZE / 2 + 0.0005]
+        position = [float(centre[0]) + dx, float(centre[1]) + dy, self.tool_set.cube.size / 2 + 0.0005]
         return sapien.Pose(position, [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
 
     def _put_cube(self, pose_table: sapien.Pose) -> None:
@@ -421,11 +446,12 @@ class Trial(Episode):
             still = still + 1 if self._cube_at_rest() else 0
 
 
-def cube_spec() -> objects.ObjectSpec:
-    """The small cube of known size the tools pull."""
-    part = objects.Part(shape="box", colour=CUBE_COLOUR, size=(CUBE_SIZE,) * 3)
-    return objects.ObjectSpec(id="cube", mass=CUBE_MASS, static_friction=CUBE_FRICTION[0],
-                              dynamic_friction=CUBE_FRICTION[1], parts=(part,))
+def cube_spec(tool_set: tools.ToolSet) -> objects.ObjectSpec:
+    """The cube of known size the tools of ``tool_set`` pull."""
+    cube = tool_set.cube
+    part = objects.Part(shape="box", colour=cube.colour, size=(cube.size,) * 3)
+    return objects.ObjectSpec(id="cube", mass=cube.mass, static_friction=cube.static_friction,
+                              dynamic_friction=cube.dynamic_friction, restitution=cube.restitution, parts=(part,))
 
 
 def perform_pull(tool: str, pose: str, offset_m: float, seed: int, *, config: Config = DEFAULT) -> float:

@@ -34,9 +34,15 @@ def test_a_centred_stick_drags_the_cube_and_a_front_rake_catches_it_from_afar() 
     assert pull("rake", "front", 5) > CAUGHT
 
 
-def test_a_tool_that_comes_down_on_the_cube_passes_over_it() -> None:
-    # The front T-bar's prong towards the robot lands on the cube: the hand stops there and drags over it.
-    assert pull("double_hook", "front", 0) < 0.01
+def test_a_tool_that_comes_down_on_the_cube_presses_on_it_and_moves_it() -> None:
+    # The front T-bar's prong towards the robot lands on the cube. This pinned "< 0.01" while a scripted stop
+    # held the hand on top of the cube and dragged it over (issue 13); the compliant hand now presses on it and
+    # the drag tips it over towards the robot, without the tool sinking into it.
+    trial = mar2015.Trial(mar2015.DEFAULT, "double_hook", "front", seed=5, render=False)
+    probe = Contact()
+    trial.settle(probe)
+    assert trial.pull(0, 0.0, probe) > 0.03
+    assert probe.max_tilt_deg > 45.0 and probe.deepest > -0.003
     assert pull("double_hook", "left", 0) > CAUGHT
 
 
@@ -58,6 +64,22 @@ class Probe(mar2015.Unobserved):
         self.lowest_tool = min(self.lowest_tool, trial.hand.tooltip_pose().p[2] - tools.HEIGHT / 2 - table_z)
         if trial.phase == "action_start":
             self.track.append(trial.cube.pose.p[:2].copy())
+
+
+class Contact(mar2015.Unobserved):
+    """Records the cube's largest tilt (degrees) and the deepest hand-cube contact (m, negative inside)."""
+
+    def __init__(self) -> None:
+        self.max_tilt_deg = 0.0
+        self.deepest = 0.0
+
+    def stepped(self, trial: mar2015.Trial) -> None:
+        up = trial.cube.pose.to_transformation_matrix()[2, 2]
+        self.max_tilt_deg = max(self.max_tilt_deg, float(np.degrees(np.arccos(np.clip(up, -1.0, 1.0)))))
+        pair = {trial.hand.entity.per_scene_id, trial.cube.per_scene_id}
+        for contact in trial.stage.scene.get_contacts():
+            if {body.entity.per_scene_id for body in contact.bodies} == pair:
+                self.deepest = min(self.deepest, *(point.separation for point in contact.points))
 
 
 def test_the_hand_pushes_the_cube_through_contact_and_nothing_sinks_into_the_table() -> None:

@@ -16,7 +16,7 @@ from afford_data import cli, messages
 from afford_data.errors import InputError
 from afford_data.reader import open_bag
 from converters.perception.geometry import pose_matrix, project
-from recorder import mar2015
+from recorder import mar2015, tools
 from recorder.scene import EPOCH_NS
 from recorder.tools import UnknownToolPose
 
@@ -77,7 +77,7 @@ def test_events_mark_the_tool_view_and_eleven_pulls_with_their_parameters(trials
         parameters = json.loads(events[0].parameters_json)
         assert parameters["tool"] == ("hook", "stick")[index] and parameters["pose"] == "left"
         assert parameters["offsets_m"] == [round(cm / 100, 2) for cm in range(-5, 6)]
-        assert parameters["cube"]["size"] == mar2015.CUBE_SIZE
+        assert parameters["cube"]["size"] == tools.TOOL_SETS["ours"].cube.size and parameters["tool_set"] == "ours"
         pulls = [json.loads(e.parameters_json) for e in events if e.phase == "pre_capture"]
         assert [(p["pull"], p["offset_m"]) for p in pulls] == list(enumerate(parameters["offsets_m"]))
 

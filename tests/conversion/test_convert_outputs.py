@@ -1,10 +1,12 @@
 """``afford convert``'s output: a table made from other inputs is refused unless --force, a rerun of the same
 conversion resumes from its row cache, one run at a time holds a table, and bad requests are one exit-2
-line with nothing written (issue 10, items 1, 12 and 14)."""
+line with nothing written (issue 10, items 1, 12 and 14); progress is one line per converted trial when
+redirected, and none at all for a request refused before any work (issue 11, item 14)."""
 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -96,3 +98,14 @@ def test_bad_requests_are_one_line_and_write_nothing(session: Path, tmp_path: Pa
     code, _, err = convert(capsys, session, *args)
     assert code == 2 and message in one_line(err)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["session"]
+
+
+def test_a_redirected_conversion_reports_one_line_per_trial_and_a_cached_rerun_none(session: Path, tmp_path: Path,
+                                                                                   capsys) -> None:
+    out = tmp_path / "t.parquet"
+    code, _, err = convert(capsys, session, "--out", out)
+    assert code == 0 and "\r" not in err
+    assert [re.sub(r" \(\d+\.\d s\)$", "", line) for line in err.splitlines()] == [
+        f"convert ridge2009: {i}/4 trials" for i in (1, 2, 3, 4)]
+    code, printed, err = convert(capsys, session, "--out", out)
+    assert code == 0 and "4 from cache" in printed and err == ""  # nothing left to convert: nothing to report

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import cv2
 import numpy as np
 import sapien
 
@@ -163,8 +164,9 @@ class Camera:
         return picture
 
     def rgb(self) -> np.ndarray:
-        """The last capture's colour, (H, W, 3) uint8."""
-        return np.ascontiguousarray(self._picture("Color")[..., :3])
+        """The last capture's colour, (H, W, 3) uint8 (contiguous: OpenCV drops the alpha many times faster
+        than numpy's strided copy)."""
+        return cv2.cvtColor(self._picture("Color"), cv2.COLOR_RGBA2RGB)
 
     def intensity(self) -> np.ndarray:
         """The last capture's intensity (ITU-R BT.601 luma of the colour), (H, W) uint8."""

@@ -11,9 +11,9 @@ one target per physics step along minimum-jerk paths (as the iCub's Cartesian co
 path's velocity as the drive's velocity target. Where the tool meets the cube, contact forces act both
 ways: the tool lowered onto the cube rests on it and presses with at most the drive's force, and as it is
 dragged it pushes, tilts or drags the cube, or slides over it, as the contact says; nothing is stopped or
-placed by script. The hand touches only the entities it is told to (:meth:`Hand.touch`): the paper's
-simulator made the tool collide with the cube alone, not the table (spec §5), and the kinematic hand before
-this never met the static table either.
+placed by script. The tool meets the table too, unlike the paper's simulator, where tools passed through it
+(spec §5): nothing passes through an object here, and a head swept under the table scoops the cube up from
+below on the way back (a front hook at +5 cm carried the cube to the rest pose, out of the eye's view).
 """
 
 from __future__ import annotations
@@ -40,8 +40,6 @@ with at most 30 N]."""
 ANGULAR_DRIVE = (300.0, 6.0, 15.0)
 """Stiffness (N m/rad), damping (N m s/rad) and torque limit (N m) of the drive's rotation [assumed: 10 N at
 the end of a 25 cm tool turns it by half a degree]."""
-HAND_GROUP = 1 << 4
-"""The collision bit of the hand's shapes; only shapes that carry it too (:meth:`Hand.touch`) meet the hand."""
 
 
 def yaw_rotation(yaw: float) -> list[float]:
@@ -84,8 +82,6 @@ class Hand:
         self.entity = builder.build(name="hand")
         self.body = self.entity.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
         self.body.disable_gravity = True
-        for shape in self.body.collision_shapes:
-            shape.set_collision_groups([HAND_GROUP, HAND_GROUP, 0, 0])
         self.drive = sapien.physx.PhysxDriveComponent(self.body)
         for axis in (self.drive.set_drive_property_x, self.drive.set_drive_property_y,
                      self.drive.set_drive_property_z):
@@ -98,13 +94,6 @@ class Hand:
         """The last drive target (or placement) of the hand, in world."""
         self._moving = False
         stage.before_step.append(self.update)
-
-    def touch(self, entity: sapien.Entity) -> None:
-        """Let the hand and its tool collide with ``entity`` (before the first step)."""
-        body = entity.find_component_by_type(sapien.physx.PhysxRigidBaseComponent)
-        for shape in body.collision_shapes:
-            groups = shape.get_collision_groups()
-            shape.set_collision_groups([groups[0] | HAND_GROUP, groups[1] | HAND_GROUP, groups[2], groups[3]])
 
     # --- where things are -----------------------------------------------------------------------------
 

@@ -315,7 +315,6 @@ class Trial(Episode):
         self.grasp_turn_deg = float(self.rng.normal(0.0, config.grasp_turn_deg)) if config.grasp_turn_deg else 0.0
         self.hand = Hand(self.stage, self.tool, pose, turn_deg=self.grasp_turn_deg, render=render,
                          tool_set=self.tool_set)
-        self.hand.touch(self.cube)
         self.hand.place(self._rest())
         self.eye = Camera(self.stage, eye_camera(config)) if render else None
         self.phase = "trial_start"

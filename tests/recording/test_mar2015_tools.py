@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import sapien
 
 from afford_data.errors import InputError
 from recorder import mar2015, tools
@@ -147,12 +146,28 @@ def test_the_tool_set_is_recorded_in_the_config_and_chooses_the_tools() -> None:
         mar2015.make_config(tool_set="icub")
 
 
-def test_the_hand_touches_the_cube_and_not_the_table() -> None:
-    trial = mar2015.Trial(PAPER_CONFIG, "hook", "front", seed=1, render=False)
-    groups = [s.get_collision_groups() for s in trial.hand.body.collision_shapes]
-    table = trial.stage.table.find_component_by_type(sapien.physx.PhysxRigidBaseComponent).collision_shapes
-    cube = trial.cube_body.collision_shapes
-    for hand in groups:
-        assert all(hand[0] & t.get_collision_groups()[1] == 0 == hand[1] & t.get_collision_groups()[0]
-                   for t in table)
-        assert all(hand[0] & c.get_collision_groups()[1] for c in cube)
+class Lowest(mar2015.Unobserved):
+    """The lowest point of the tool's boxes above the table (m) and the cube's highest centre (m)."""
+
+    def __init__(self) -> None:
+        self.tool = np.inf
+        self.cube = -np.inf
+
+    def stepped(self, trial: mar2015.Trial) -> None:
+        table_z = trial.stage.table_pose.p[2]
+        matrix = (trial.hand.pose * trial.hand.model).to_transformation_matrix()
+        for box in trial.tool.boxes:
+            half = np.array(np.meshgrid(*[(-s / 2, s / 2) for s in box.size])).reshape(3, -1).T
+            corners = np.array(box.centre) + half
+            self.tool = min(self.tool, float((corners @ matrix[:3, :3].T + matrix[:3, 3])[:, 2].min()) - table_z)
+        self.cube = max(self.cube, float(trial.cube.pose.p[2]) - table_z)
+
+
+def test_a_head_that_reaches_below_the_table_top_meets_it_and_the_cube_stays_on_the_table() -> None:
+    # The front hook's 9 cm arm points down from a tooltip lowered to 2.5 cm: the table stops it (the paper's
+    # simulator let it pass, and its finger then scooped the cube up from below on the way back).
+    trial = mar2015.Trial(PAPER_CONFIG, "hook", "front", seed=6, render=False)
+    probe = Lowest()
+    trial.settle(probe)
+    trial.pull(0, 0.05, probe)
+    assert probe.tool > -0.003 and probe.cube < 0.05

@@ -1,13 +1,18 @@
 """The paper's tool set (shared/specs/mar2015-tools.md): each tool's geometry and tooltip, the grasp and its three
 orientations, the cube, real contact when a tool comes down on the cube, determinism, and the option recorded.
-Unrendered; a handful of pulls (about 0.5 s each)."""
+Unrendered, a handful of pulls (about 0.5 s each); one slow test records and converts two trials."""
 
 from __future__ import annotations
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from afford_data.errors import InputError
+from afford_data.tables import read_table
+from converters import mar2015 as converter
 from recorder import mar2015, tools
 from recorder.hand import Hand
 from recorder.scene import Stage, StageSpec
@@ -171,3 +176,19 @@ def test_a_head_that_reaches_below_the_table_top_meets_it_and_the_cube_stays_on_
     trial.settle(probe)
     trial.pull(0, 0.05, probe)
     assert probe.tool > -0.003 and probe.cube < 0.05
+
+
+@pytest.mark.slow
+def test_a_paper_session_converts_to_75_tool_features_and_measured_effects(tmp_path: Path) -> None:
+    # Two trials (about a minute with rendering): the converter segments the paper's tools in the tool view
+    # and finds the 5 cm green cube before and after every pull.
+    session = mar2015.record_session(tmp_path / "paper", quick=True, tool_set="paper", tools="hoe2,Lstick",
+                                     poses="left", seed=3)
+    summary = converter.convert([session], tmp_path / "paper.parquet")
+    assert summary.ok and summary.rows == 2, str(summary)
+    table = read_table(tmp_path / "paper.parquet")
+    features = np.asarray(table.view("tool"))
+    assert features.shape == (2, 75) and np.isfinite(features).all()
+    assert not np.allclose(features[0], features[1])  # a blade and an L-stick look different
+    truth = [t["groundtruth_displacements_m"] for t in json.loads((session / "session.json").read_text())["trials"]]
+    assert np.allclose(np.asarray(table.view("effect")), truth, atol=0.01)

@@ -3,7 +3,8 @@ bench/results/record.json).
 
 * overhead: per render preset, a recorded ridge2009 trial (``record_trial``: messages, serialisation, zstd,
   the file) against the bare SAPIEN loop on the same ``Push``: the same physics steps, the same captures
-  (``update_render`` + ``take_picture``) and the readback of the same pictures, nothing else. One process,
+  (``update_render`` + ``take_picture``) and the readback of the same pictures at the same points (a video
+  frame's just before the next capture, as the recorder reads it), nothing else. One process,
   after a warm-up; the pair is alternated (recorded, bare, bare, recorded, ...) and the faster run of each
   kind counted (a drift in the machine's speed hits both alike). Target ≤ 1.10 in every preset.
 * frames/s: ``afford record ridge2009`` of a book and a can push at 640×480 with the full sensor set (stereo
@@ -80,17 +81,20 @@ print(json.dumps({"frames": steps, "seconds": seconds, "fps": steps / seconds}))
 
 
 class BareLoop:
-    """The bare loop's observer: McapLog's captures and readbacks at the same steps, nothing converted or
-    written."""
+    """The bare loop's observer: McapLog's captures and readbacks at the same steps (a video frame read back
+    before the next capture or phase, as the recorder does), nothing converted or written."""
 
     def __init__(self, push: ridge2009.Push) -> None:
         self.video_every = round(1.0 / push.stage.spec.timestep) // push.config.fps
         self.video = False
         self.frames = 0
+        self.rendering: Camera | None = None
 
     def event(self, push: ridge2009.Push, phase: str) -> None:
+        self._read_back()
         if phase == "pre_capture":
-            _bare_capture(push.stereo, depth=True)
+            push.stereo.capture()
+            _read_pictures(push.stereo, depth=True)
         elif phase == "action_start":
             self.video = True
             self._frame(push)
@@ -102,13 +106,19 @@ class BareLoop:
             self._frame(push)
 
     def _frame(self, push: ridge2009.Push) -> None:
-        _bare_capture(push.front, depth=False)
+        self._read_back()
+        push.front.capture()  # update_render + take_picture
+        self.rendering = push.front
         self.frames += 1
 
+    def _read_back(self) -> None:
+        if self.rendering is not None:
+            _read_pictures(self.rendering, depth=False)
+            self.rendering = None
 
-def _bare_capture(camera: Camera, *, depth: bool) -> None:
-    """Render and read back the pictures the recorder reads from ``camera``, with SAPIEN's own calls."""
-    camera.capture()
+
+def _read_pictures(camera: Camera, *, depth: bool) -> None:
+    """Read back the pictures the recorder reads from ``camera``, with SAPIEN's own calls."""
     if camera.shader == "minimal":
         names = ["Color", "PositionSegmentation"]
     else:

@@ -314,7 +314,12 @@ class Push(Episode):
 
 
 class McapLog:
-    """The observer that writes a push to MCAP along the topic table above."""
+    """The observer that writes a push to MCAP along the topic table above.
+
+    A video frame renders while physics steps on: its pictures are read back just before the next capture
+    or phase, and what was written meanwhile is held until the frame's messages are written, so the file
+    holds the messages in the order of the events (the renderer works from the state the capture saw).
+    """
 
     def __init__(self, writer: RecordingWriter, task: TrialTask, push: Push) -> None:
         self.writer = writer
@@ -328,9 +333,13 @@ class McapLog:
         self.frames = 0
         self.noise = STEREO_NOISE if push.config.depth_noise else DepthNoise()
         self.codec = push.config.image_codec
+        self._frame_at: int | None = None
+        """Log time of the video frame being rendered, whose messages are not yet written."""
+        self._held: list[tuple[str, Any, int]] = []
 
     def event(self, push: Push, phase: str) -> None:
         now = push.stage.time_ns
+        self._finish_frame(push)
         if phase == "trial_start":
             self._static_transforms(push, now)
         self.writer.write("/afford/trial", messages.trial_event(
@@ -347,8 +356,8 @@ class McapLog:
     def stepped(self, push: Push) -> None:
         steps, now = push.stage.steps, push.stage.time_ns
         if steps % self.state_every == 0:
-            self.writer.write("/joint_states", push.arm.joint_state(now), now)
-            self.writer.write("/arm/ee_pose", push.arm.ee_pose_message(now), now)
+            self._write("/joint_states", push.arm.joint_state(now), now)
+            self._write("/arm/ee_pose", push.arm.ee_pose_message(now), now)
         if steps % self.video_every == 0:
             self._object_state(push, now)
             if self.video:
@@ -370,7 +379,14 @@ class McapLog:
             header=messages.header(now, "world"), object_id=self.object_id, pose=messages.pose(pose.p, pose.q),
             twist=messages.msg_class("geometry_msgs/msg/Twist")(
                 linear=_vector3(push.body.linear_velocity), angular=_vector3(push.body.angular_velocity)))
-        self.writer.write("/groundtruth/objects", state, now)
+        self._write("/groundtruth/objects", state, now)
+
+    def _write(self, topic: str, message: Any, now: int) -> None:
+        """Write now, or after the frame being rendered."""
+        if self._frame_at is None:
+            self.writer.write(topic, message, now)
+        else:
+            self._held.append((topic, message, now))
 
     def _stereo(self, push: Push, now: int) -> None:
         camera, frame = push.stereo, FRAMES["stereo"]
@@ -387,14 +403,24 @@ class McapLog:
         write("/groundtruth/stereo/depth", messages.image_from_array(truth, "32FC1", now, frame), now)
 
     def _frame(self, push: Push, now: int) -> None:
-        camera, frame = push.front, FRAMES["front"]
-        camera.capture()
-        write = self.writer.write
+        self._finish_frame(push)
+        push.front.capture()
+        self._frame_at = now
+        self.frames += 1
+
+    def _finish_frame(self, push: Push) -> None:
+        """Write the frame being rendered (waiting for its pictures), then what was held behind it."""
+        if self._frame_at is None:
+            return
+        camera, frame, now, write = push.front, FRAMES["front"], self._frame_at, self.writer.write
         write("/camera/color/image_raw", messages.image_message(camera.image(), "rgb8", now, frame, self.codec), now)
         write("/camera/color/camera_info", camera.camera_info(now), now)
         write("/groundtruth/camera/color/mask",
               messages.image_from_array(camera.mask(push.object), "mono8", now, frame), now)
-        self.frames += 1
+        self._frame_at = None
+        for topic, message, time_ns in self._held:
+            write(topic, message, time_ns)
+        self._held.clear()
 
 
 def _rounded(values: Any) -> list[float]:

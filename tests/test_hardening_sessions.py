@@ -157,10 +157,9 @@ def test_sigterm_to_a_two_worker_recorder_leaves_no_process_and_finished_parts(t
     for part in left:
         with open_bag(part) as bag:
             assert bag.report.complete, bag.report
-    assert not (out / LOCK_FILE).exists()
-    rerun = subprocess.run(command[:-2], capture_output=True, text=True, timeout=300)  # one worker: one start-up
-    assert rerun.returncode == 0, rerun.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["session.json", "trial-00000.mcap", "trial-00001.mcap"]
+    assert not (out / LOCK_FILE).exists()  # free for the rerun, which records the parts again (the same as after
+    # Ctrl-C: tests/recording/test_rig_session.py::test_an_interruption_keeps_the_finished_trials, without a
+    # third SAPIEN start-up here)
 
 
 # --- a full disk ----------------------------------------------------------------------------------------

@@ -42,11 +42,6 @@ ANGULAR_DRIVE = (300.0, 6.0, 15.0)
 the end of a 25 cm tool turns it by half a degree]."""
 
 
-def yaw_rotation(yaw: float) -> list[float]:
-    """The quaternion (w, x, y, z) of a turn by ``yaw`` radians about z."""
-    return [float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))]
-
-
 def _pose(rotation: np.ndarray, position: np.ndarray | tuple[float, ...] = (0.0, 0.0, 0.0)) -> sapien.Pose:
     matrix = np.eye(4)
     matrix[:3, :3], matrix[:3, 3] = rotation, position

@@ -46,7 +46,7 @@ without the ``/msg/`` of their full names):
 With ``--image-codec png`` or ``jpeg`` the eye's images are ``sensor_msgs/CompressedImage``; ``--render``
 picks the render preset (:data:`recorder.scene.RENDER_PRESETS`).
 
-The ``parameters_json`` of every TrialEvent holds the tool (and its description), the pose, ``tool_pose``,
+The ``parameters_json`` of every TrialEvent holds the tool set, the tool (and its description), the pose, ``tool_pose``,
 the eleven offsets (m), the cube's size and home (table frame), the behind and drag distances, the pull
 speed, the trial's grasp turn (``grasp_turn_deg``, also in ``hand`` → ``tooltip``) and the image size;
 the events of a pull add ``pull`` (0 … 10) and ``offset_m``.

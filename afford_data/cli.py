@@ -12,6 +12,7 @@ import argparse
 import difflib
 import json
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -36,6 +37,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (afford_data.interrupts.Terminated)
         _fail("interrupted; finished work was kept")
         return getattr(error, "exit_code", 130)
+    except BrokenPipeError:  # the reader of our output went away (`afford info X | head`): end quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so the exit's flush cannot fail again
+        return 128 + signal.SIGPIPE
     except (OSError, MemoryError) as error:
         _fail(_describe_os_error(error))
         return 2

@@ -138,3 +138,15 @@ def test_doctor_on_a_session_counts_passing_checks_and_lists_failing_ones(tmp_pa
     assert cli.main(["doctor", str(session), "--verbose"]) == 1
     verbose = capsys.readouterr().out.splitlines()
     assert "ok    trial-00000.mcap: summary: " in "\n".join(verbose) and len(verbose) > len(lines)
+
+
+def test_output_into_a_closed_pipe_ends_quietly() -> None:
+    """`afford info X | head -1`: the reader leaves early; no error line, the shell's SIGPIPE status."""
+    process = subprocess.Popen([sys.executable, "-m", "afford_data.cli", "info", "--verbose",
+                                str(REPOSITORY / "datasets" / "ridge2009" / "v1")],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert process.stdout is not None and process.stderr is not None
+    process.stdout.close()  # before the child writes: its first write meets a closed pipe
+    stderr = process.stderr.read()
+    assert process.wait(timeout=120) == 141
+    assert stderr == ""

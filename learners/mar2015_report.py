@@ -122,8 +122,8 @@ def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, 
     def cell(name: str, value: float | None) -> str:
         if value is None:
             return "—"
-        if name.startswith("k_best"):
-            return f"{value:g}"
+        if name.startswith("k_best"):  # a count, and the spread of the rounds' counts
+            return f"{value:.0f}" if float(value).is_integer() else f"{value:.1f}"
         return f"{100 * value:.1f} %" if "accuracy" in name else f"{value:.3f}"
 
     lines = [

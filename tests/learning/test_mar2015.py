@@ -198,6 +198,8 @@ def test_learn_reports_baselines_the_no_leak_loo_and_k_at_the_top(tmp_path: Path
     assert any(w.startswith("k_best is ≥ 3") for w in results["warnings"])
     report = (tmp_path / "run" / "results.md").read_text()
     assert "| ≥ 3 ±" in report and "> **Warning:** k_best is ≥ 3" in report
+    spread = results["metrics"]["k_best"]["std"]  # a count's spread reads as a count, not 0.703136
+    assert f"| ≥ 3 ± {spread:.0f} |" in report if float(spread).is_integer() else f"| ≥ 3 ± {spread:.1f} |" in report
     assert "## Trivial baselines" in report and "| `loo_accuracy_no_leak` |" in report
     assert all(f"{key}: the SVM's grid-search optimum" in report
                for key, folds in results["folds"].items() if any(f["svm_edge"] for f in folds))

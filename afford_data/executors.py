@@ -25,6 +25,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from types import FrameType, TracebackType
@@ -36,6 +37,8 @@ from threadpoolctl import ThreadpoolController
 from afford_data.errors import AffordError
 
 _Result = tuple[Any, str | None]
+ABANDON_GRACE_S = 10.0
+"""How long stopped workers get to finish their open files before they are killed."""
 _PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
@@ -258,8 +261,16 @@ class PoolExecutor(Executor):
     def _abandon(self) -> None:
         """Drop the pool without waiting for its running tasks; the next submit starts a new one."""
         if self._pool is not None:
-            for process in list(getattr(self._pool, "_processes", {}).values()):
+            processes = list(getattr(self._pool, "_processes", {}).values())
+            for process in processes:
                 process.terminate()
+            # A worker inside a long native call (SAPIEN's first render) runs its SIGTERM handler only when the
+            # call returns; past the grace period it is killed, its open trial left for the next run to redo.
+            deadline = time.monotonic() + ABANDON_GRACE_S
+            for process in processes:
+                process.join(max(0.0, deadline - time.monotonic()))
+                if process.is_alive():
+                    process.kill()
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from core.processes import alive
 
 from afford_data.integrity import verify_recording
 from afford_data.reader import open_bag
@@ -54,15 +55,6 @@ def wait_for(condition: Any, process: subprocess.Popen[str], timeout: float = 24
         assert process.poll() is None, process.communicate()
         assert time.monotonic() < deadline, "timed out"
         time.sleep(0.05)
-
-
-def alive(pid: int) -> bool:
-    """Whether process ``pid`` exists and is not a zombie (a container's init may not reap them)."""
-    try:
-        with open(f"/proc/{pid}/stat") as stat:
-            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 def descendants(root: int) -> set[int]:

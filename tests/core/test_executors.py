@@ -11,6 +11,7 @@ import time
 
 import pytest
 
+from afford_data import executors
 from afford_data.executors import (
     InProcessExecutor,
     Outcome,
@@ -19,6 +20,8 @@ from afford_data.executors import (
     make_executor,
     native_threads,
 )
+
+from .processes import alive
 
 ITEMS = ["[1, 2]", "{bad", "3", '"x\\ny"', "[1,\n"]
 EXPECTED = {
@@ -132,15 +135,6 @@ with make_executor("local", workers=2) as executor:
 """
 
 
-def alive(pid: int) -> bool:
-    """Whether process ``pid`` exists and is not a zombie (a container's init may not reap them)."""
-    try:
-        with open(f"/proc/{pid}/stat") as stat:
-            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal is Linux's")
 @pytest.mark.parametrize("signame", ["SIGKILL", "SIGTERM"])
 def test_pool_workers_die_with_their_parent(signame: str) -> None:
@@ -154,3 +148,23 @@ def test_pool_workers_die_with_their_parent(signame: str) -> None:
     while any(alive(pid) for pid in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not [pid for pid in workers if alive(pid)]
+
+
+def stubborn_sleep(seconds: float) -> float:
+    """A task deaf to SIGTERM, as a worker inside a long native call is until the call returns."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    time.sleep(seconds)
+    return seconds
+
+
+def test_workers_deaf_to_sigterm_are_killed_after_the_grace_period(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(executors, "ABANDON_GRACE_S", 1.0)
+    with make_executor("local", workers=2) as executor:
+        runs = executor.imap_unordered(stubborn_sleep, [0.1, 120])
+        assert next(runs).value == 0.1
+        assert executor._pool is not None
+        workers = list(executor._pool._processes)
+        started = time.monotonic()
+        runs.close()  # leaving the loop early abandons the running task
+        assert time.monotonic() - started < 30
+        assert not [pid for pid in workers if alive(pid)]

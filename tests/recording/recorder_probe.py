@@ -1,10 +1,11 @@
-"""A push observer for the physics tests: start and end, sinking, arm-table contact, tracking error."""
+"""Observers for the physics tests: a ridge2009 push (start and end, sinking, arm-table contact, tracking
+error) and a mar2015 pull (the cube's tilt, hand-cube contact)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from recorder import ridge2009
+from recorder import mar2015, ridge2009
 
 ARM_LINKS_OFF_THE_TABLE = {"link_column", "link_upper_arm", "link_forearm", "link_wrist", "link_gripper",
                            "link_finger_left", "link_finger_right"}
@@ -44,3 +45,19 @@ class Probe:
 def travel(push: ridge2009.Push, probe: Probe) -> float:
     """How far the object moved on the table from its settled start (metres)."""
     return float(np.linalg.norm(push.object.pose.p[:2] - probe.start[:2]))
+
+
+class Contact(mar2015.Unobserved):
+    """A mar2015 observer: the cube's largest tilt (degrees) and the deepest hand-cube contact (m, negative inside)."""
+
+    def __init__(self) -> None:
+        self.max_tilt_deg = 0.0
+        self.deepest = 0.0
+
+    def stepped(self, trial: mar2015.Trial) -> None:
+        up = trial.cube.pose.to_transformation_matrix()[2, 2]
+        self.max_tilt_deg = max(self.max_tilt_deg, float(np.degrees(np.arccos(np.clip(up, -1.0, 1.0)))))
+        pair = {trial.hand.entity.per_scene_id, trial.cube.per_scene_id}
+        for contact in trial.stage.scene.get_contacts():
+            if {body.entity.per_scene_id for body in contact.bodies} == pair:
+                self.deepest = min(self.deepest, *(point.separation for point in contact.points))

@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from recorder_probe import Contact
 
 from afford_data.errors import InputError
 from recorder import mar2015, tools
@@ -64,22 +65,6 @@ class Probe(mar2015.Unobserved):
         self.lowest_tool = min(self.lowest_tool, trial.hand.tooltip_pose().p[2] - tools.HEIGHT / 2 - table_z)
         if trial.phase == "action_start":
             self.track.append(trial.cube.pose.p[:2].copy())
-
-
-class Contact(mar2015.Unobserved):
-    """Records the cube's largest tilt (degrees) and the deepest hand-cube contact (m, negative inside)."""
-
-    def __init__(self) -> None:
-        self.max_tilt_deg = 0.0
-        self.deepest = 0.0
-
-    def stepped(self, trial: mar2015.Trial) -> None:
-        up = trial.cube.pose.to_transformation_matrix()[2, 2]
-        self.max_tilt_deg = max(self.max_tilt_deg, float(np.degrees(np.arccos(np.clip(up, -1.0, 1.0)))))
-        pair = {trial.hand.entity.per_scene_id, trial.cube.per_scene_id}
-        for contact in trial.stage.scene.get_contacts():
-            if {body.entity.per_scene_id for body in contact.bodies} == pair:
-                self.deepest = min(self.deepest, *(point.separation for point in contact.points))
 
 
 def test_the_hand_pushes_the_cube_through_contact_and_nothing_sinks_into_the_table() -> None:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from recorder_probe import Contact
 
 from afford_data.errors import InputError
 from afford_data.tables import read_table
@@ -99,22 +100,6 @@ def test_the_paper_cube_is_the_spec_s_and_rides_in_the_trial_parameters() -> Non
     parameters = trial.parameters()
     assert parameters["tool_set"] == "paper" and parameters["cube"]["size"] == 0.05
     assert np.allclose(parameters["tooltip_in_hand"], (0.16, -0.16, 0.03), atol=2e-4)
-
-
-class Contact(mar2015.Unobserved):
-    """The cube's pose change during the action, its largest tilt and the deepest hand-cube contact."""
-
-    def __init__(self) -> None:
-        self.max_tilt_deg = 0.0
-        self.deepest = 0.0
-
-    def stepped(self, trial: mar2015.Trial) -> None:
-        up = trial.cube.pose.to_transformation_matrix()[2, 2]
-        self.max_tilt_deg = max(self.max_tilt_deg, float(np.degrees(np.arccos(np.clip(up, -1.0, 1.0)))))
-        pair = {trial.hand.entity.per_scene_id, trial.cube.per_scene_id}
-        for contact in trial.stage.scene.get_contacts():
-            if {body.entity.per_scene_id for body in contact.bodies} == pair:
-                self.deepest = min(self.deepest, *(point.separation for point in contact.points))
 
 
 def test_a_stick_lowered_onto_the_cube_moves_it_and_never_passes_through() -> None:

@@ -133,8 +133,12 @@ def body(table: FeatureTable, version: str, files: Mapping[str, str], splits: Se
     lines += [
         "```", "",
         "The table is plain Parquet (pandas, polars, DuckDB read `features.parquet`); each column's unit and "
-        "description are in the card below (tables written from this version on also carry them in each "
-        "Arrow field's metadata, keys `unit` and `description`).", "",
+        "description are in the card below and in each Arrow field's metadata (keys `unit` and `description`) "
+        "of the `data/` parts, e.g. `pyarrow.parquet.read_schema(part).field(name).metadata` (Hugging Face "
+        "`datasets` casts to its own features on loading, which drops field metadata). "
+        + ("`features.parquet` carries them there too." if any(columns.field_metadata(f) for f in table.table.schema)
+           else "This `features.parquet` predates field metadata: its own units are in its `afford` schema "
+                "metadata only."), "",
         "## Files", "", "| file | sha256 |", "|---|---|",
         *(f"| `{name}` | `{digest}` |" for name, digest in files.items()), "",
         "`splits/*.json` are the split manifests (`afford-split/1`: each fold's train and test sample_ids). "
@@ -162,7 +166,8 @@ def body(table: FeatureTable, version: str, files: Mapping[str, str], splits: Se
         lines += ["", "Units follow one convention (SI; `px` for image lengths, `px²` for image areas, `1` for "
                   "ratios and counts). The table's own metadata predates it and says "
                   + ", ".join(f"`{unit}` for `{name}`" for name, unit in stale.items())
-                  + "; the table is kept byte for byte so that its sha256 (and the splits made for it) stay valid."]
+                  + "; the table is kept byte for byte so that its sha256 (and the splits made for it) stay valid. "
+                  "This card and the `data/` parts' field metadata give the convention's units."]
     lines += ["", "## Class balance", ""]
     for label, counts in class_balance(table).items():
         total = sum(counts.values())

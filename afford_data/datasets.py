@@ -25,7 +25,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 import afford_data
-from afford_data import dataset_card, registry, stats
+from afford_data import columns, dataset_card, registry, stats
 from afford_data.checks import Check
 from afford_data.dataset_card import CARD_FILE, HFConfig
 from afford_data.errors import AffordError, InputError, ValidationFailed
@@ -43,11 +43,12 @@ DATA_DIR = "data"
 LEGACY_CARD_FILE = "DATACARD.md"
 ENV_ROOT = "AFFORD_DATASETS"
 PUBLISH_ROOT = Path("out") / "datasets"
-# Parts are plain Parquet for Hugging Face (no afford metadata, no Arrow schema copy, no statistics):
-# 94 columns' footers would otherwise dominate a 20-row part. Fixed options, so bytes are reproducible.
+# Parts are plain Parquet for Hugging Face: no afford blob and no statistics (94 columns' footers would
+# otherwise dominate a 20-row part), but the Arrow schema copy, the only place Parquet keeps field metadata
+# (each column's unit and description). Fixed options, so bytes are reproducible.
 _PART_WRITER_OPTIONS: dict[str, Any] = {
     "compression": "zstd", "compression_level": 3, "version": "2.6", "data_page_version": "1.0",
-    "use_dictionary": False, "write_statistics": False, "store_schema": False,
+    "use_dictionary": False, "write_statistics": False, "store_schema": True,
 }
 MAX_PARTS = 64  # a split needing more parts (e.g. many shuffled repeats) gets no Hugging Face configs
 _VERSION = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
@@ -329,8 +330,7 @@ def _write_parts(directory: Path, table: FeatureTable, split: Split) -> list[HFC
     for number, i in enumerate(used):
         path = directory / DATA_DIR / split.name / f"part-{number:03d}.parquet"
         rows = np.flatnonzero(part_of_row == i)
-        part = table.table.take(rows)
-        part = pa.Table.from_arrays(part.columns, schema=pa.schema([f.remove_metadata() for f in part.schema]))
+        part = _part_schema(table.table.take(rows), table.protocol)
         sink = pa.BufferOutputStream()
         pq.write_table(part, sink, **_PART_WRITER_OPTIONS)
         write_atomic(path, sink.getvalue().to_pybytes())
@@ -344,6 +344,14 @@ def _write_parts(directory: Path, table: FeatureTable, split: Split) -> list[HFC
                                                                                     ("test", fold.test))}
         configs.append(HFConfig(f"{split.name}-fold-{k}", files, sizes, nbytes, fold.name))
     return configs
+
+
+def _part_schema(rows: pa.Table, protocol: str) -> pa.Table:
+    """``rows`` without the afford blob, each field with its unit and description from the protocol's
+    current schema (not the table's own, which may predate the unit convention; a protocol without a
+    schema keeps the table's)."""
+    rows = rows.replace_schema_metadata(None)
+    return columns.annotate(rows, SCHEMAS[protocol]) if protocol in SCHEMAS else rows
 
 
 def _listing(directory: Path) -> dict[str, str]:

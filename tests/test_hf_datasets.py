@@ -5,10 +5,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 
 import datasets as hf
+from afford_data import columns, dataset_card
 from afford_data import datasets as afford_datasets
+from afford_data.schemas import SCHEMAS
 
 ROOT = Path(__file__).resolve().parent.parent / "datasets"
 
@@ -62,3 +65,25 @@ def test_mar2015_v1_loads_without_reading_the_split_manifests_as_data(tmp_path: 
     assert sorted(fold["test"]["sample_id"]) == list(prediction.folds[0].test)
     loo = _load(path, "leave-one-tool-pose-out-fold-20", tmp_path=tmp_path)
     assert (loo["train"].num_rows, loo["test"].num_rows) == (400, 20)
+
+
+@pytest.mark.parametrize("protocol", ["ridge2009", "mar2015"])
+def test_every_config_data_file_carries_each_feature_columns_unit_and_description(protocol: str) -> None:
+    """Hugging Face drops field metadata on loading; pyarrow, polars and DuckDB readers of the parts see
+    the protocol's current units (ridge2009 v1's table itself still says ``px`` for its areas)."""
+    path = ROOT / protocol / "v1"
+    schema = SCHEMAS[protocol]
+    feature_columns = [column for view in schema.views for column in schema.view_columns(view)]
+    configs = dataset_card.read_front_matter(path / "README.md")["configs"]
+    paths = [entry["path"] for config in configs[1:] for entry in config["data_files"]]
+    parts = sorted({p for path_or_list in paths for p in ([path_or_list] if isinstance(path_or_list, str)
+                                                              else path_or_list)})
+    assert parts and all(p.startswith("data/") for p in parts)
+    for part in parts:
+        fields = pq.read_schema(path / part)
+        assert fields.metadata is None or b"afford" not in fields.metadata, part
+        for column in feature_columns:
+            assert columns.field_metadata(fields.field(column)) == {
+                "unit": schema.units[column], "description": schema.descriptions[column]}, (part, column)
+    if protocol == "ridge2009":
+        assert columns.field_metadata(pq.read_schema(path / parts[0]).field("object_area"))["unit"] == "px²"

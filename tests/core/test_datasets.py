@@ -236,7 +236,7 @@ def test_refresh_refuses_a_version_whose_manifest_was_edited(published: tuple[Pa
     assert (directory / "README.md").read_bytes() == before
 
 
-def test_written_tables_carry_unit_and_description_in_each_field(published: tuple[Path, Path]) -> None:
+def test_written_tables_and_data_parts_carry_unit_and_description_in_each_field(published: tuple[Path, Path]) -> None:
     table_path, _ = published
     schema = pq.read_schema(table_path)
     assert schema.field("object_area").metadata == {b"unit": "px²".encode(),
@@ -244,6 +244,10 @@ def test_written_tables_carry_unit_and_description_in_each_field(published: tupl
     assert schema.field("effect_mean_velocity_x").metadata[b"unit"] == b"m/s"
     assert schema.field("sample_id").metadata[b"description"].startswith(b"unique id of the trial")
     assert read_table(table_path).units["object_area"] == "px²"
+    _, directory = published
+    part = pq.read_schema(directory / "data" / "leave-one-object-out" / "part-000.parquet")
+    assert [part.field(name).metadata for name in part.names] == [schema.field(name).metadata for name in part.names]
+    assert b"afford" not in (part.metadata or {})
 
 
 def test_publish_refuses_splits_of_another_table_and_wrong_protocols(published: tuple[Path, Path],

@@ -51,6 +51,7 @@ def describe_bag(path: str | Path) -> dict[str, Any]:
             topics=[{"topic": topic, "type": typename, "messages": counts.get(topic, 0)}
                     for topic, typename in sorted(bag.topics.items())],
             metadata={name: data for name, data in bag.metadata},
+            messages_decoded="not checked (afford doctor decodes every message)",  # info decodes none
         )
         if not isinstance(bag, McapBag):
             description["complete"] = "not verified; run afford doctor"

@@ -51,6 +51,18 @@ def test_describe_bag(good: Path) -> None:
     assert description["compression"] == ["zstd"]
 
 
+def test_info_says_messages_were_not_decoded_and_doctor_decodes_them(good: Path, tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture) -> None:
+    from afford_data import cli
+
+    ros1 = write_ros1(tmp_path / "trial.bag", trial_messages(frames=4))
+    for path in (good, ros1):
+        assert describe_bag(path)["messages_decoded"] == "not checked (afford doctor decodes every message)"
+    assert cli.main(["info", str(good)]) == 0
+    assert "messages_decoded: not checked (afford doctor decodes every message)" in capsys.readouterr().out
+    assert "messages decode" in {check.name for check in check_recording(good)}
+
+
 def test_describe_damaged_and_foreign_bags(good: Path, tmp_path: Path) -> None:
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(good.read_bytes()[: good.stat().st_size // 2])

@@ -10,7 +10,6 @@ gives failing checks.
 from __future__ import annotations
 
 import struct
-import zlib
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -19,13 +18,13 @@ import numpy as np
 
 from afford_data import messages, salvage
 from afford_data.checks import Check
+from afford_data.integrity import file_crc
 from afford_data.reader import Bag, McapBag, open_bag
 
 GAP_FACTOR = 1.5
 """A gap is an interval between consecutive messages longer than this many nominal periods."""
 DEPTH_RANGE_M = (0.05, 20.0)
 """Plausible depth in metres for a valid pixel; values outside suggest wrong units or garbage."""
-_CRC_BLOCK = 1 << 22
 
 
 def describe_bag(path: str | Path) -> dict[str, Any]:
@@ -115,13 +114,8 @@ def _data_crc_check(scan: salvage.McapScan) -> Check:
         return Check("data section CRC", False, "no data end record (file not finished)")
     if not scan.data_section_crc:
         return Check("data section CRC", not _ours(scan), "the writer recorded no data section CRC")
-    crc = 0
     with open(scan.path, "rb") as stream:
-        remaining = scan.data_end_offset
-        while remaining:
-            block = stream.read(min(_CRC_BLOCK, remaining))
-            crc = zlib.crc32(block, crc)
-            remaining -= len(block)
+        crc = file_crc(stream.fileno(), scan.data_end_offset)
     ok = crc == scan.data_section_crc
     return Check("data section CRC", ok, "matches" if ok else f"expected {scan.data_section_crc:08x}, got {crc:08x}")
 

@@ -43,13 +43,13 @@ def verify_recording(path: str | os.PathLike[str]) -> str | None:
         stated = {channel: n for channel, n in scan.summary_message_counts.items() if n}
         if stated != dict(counts):
             return f"statistics count {sum(stated.values())} messages, chunks hold {counts.total()}"
-        if scan.data_section_crc and _crc(stream.fileno(), scan.data_end_offset) != scan.data_section_crc:
+        if scan.data_section_crc and file_crc(stream.fileno(), scan.data_end_offset) != scan.data_section_crc:
             return "data section CRC mismatch"
     return None
 
 
-def _crc(descriptor: int, length: int) -> int:
-    """CRC32 of the first ``length`` bytes of the file open at ``descriptor``."""
+def file_crc(descriptor: int, length: int) -> int:
+    """CRC32 of the first ``length`` bytes of the file open at ``descriptor`` (an MCAP data section's CRC)."""
     crc, offset = 0, 0
     while offset < length:
         block = os.pread(descriptor, min(_CRC_BLOCK, length - offset), offset)

@@ -385,5 +385,28 @@ def _structured(value: Any) -> Any:
     return parsed if isinstance(parsed, dict | list) else value
 
 
+def console_main() -> None:
+    """The process entry (console script and ``python -m``): :func:`main`, then leave without the
+    interpreter's teardown.
+
+    By the time ``main`` returns every file is finished and closed, but Arrow's native thread pools may
+    still be torn down during interpreter finalisation, which intermittently aborts the process with
+    ``terminate called without an active exception`` (SIGABRT, apache/arrow#34314) and turns a finished
+    run's exit status into -6. Flushing our streams and ``os._exit`` keep the status that ``main`` chose.
+    """
+    try:
+        code = main()
+    except SystemExit as exit_request:  # argparse's --help and usage errors
+        code = exit_request.code if isinstance(exit_request.code, int) else 0 if exit_request.code is None else 1
+        if isinstance(exit_request.code, str):
+            print(exit_request.code, file=sys.stderr)
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader went away after our last write
+        code = code or 128 + signal.SIGPIPE
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()

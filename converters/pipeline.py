@@ -83,6 +83,8 @@ class Converter:
     convert_trial: Callable[[Bag, TrialWindow], dict[str, Any]]
     topic_types: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     """The message types each topic read may carry (``{topic: types}``); topics left out are not checked."""
+    auxiliary: tuple[str, ...] = ()
+    """Names of the bags in a session directory that hold no trials (ridge2013's ``calibration.mcap``)."""
 
     def fingerprint(self) -> str:
         """sha256 of the protocol, converter version and parameters."""
@@ -189,7 +191,7 @@ def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: P
     out = Path(out)
     _check_request(out, workers, executor, address)
     map_text = _topic_map_text(topic_map)
-    found, failures = discover(inputs)
+    found, failures = discover(inputs, converter.auxiliary)
     map_arg = str(topic_map) if topic_map is not None else None
     collector = _Collector(RowCache(out, converter, map_text), failures)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -325,8 +327,9 @@ class _Collector:
         return 1
 
 
-def discover(inputs: Iterable[Path]) -> tuple[list[_Input], list[Failure]]:
-    """The bags among ``inputs`` (sorted within each directory) and the unfinished ``*.part`` recordings.
+def discover(inputs: Iterable[Path], auxiliary: tuple[str, ...] = ()) -> tuple[list[_Input], list[Failure]]:
+    """The bags among ``inputs`` (sorted within each directory, those named in ``auxiliary`` left out) and the
+    unfinished ``*.part`` recordings.
 
     A directory with ``metadata.yaml`` is one rosbag2 bag; any other directory is a session whose bag
     files and rosbag2 subdirectories are taken. A path that does not exist, or a directory without any
@@ -342,7 +345,7 @@ def discover(inputs: Iterable[Path]) -> tuple[list[_Input], list[Failure]]:
             found.append(_Input(path, path.name))
             continue
         before = len(found) + len(failures)
-        for member in sorted(path.iterdir()):
+        for member in sorted(m for m in path.iterdir() if m.name not in auxiliary):
             name = f"{path.name}/{member.name}"
             if (member.is_file() and member.suffix in BAG_SUFFIXES) or (member / "metadata.yaml").is_file():
                 found.append(_Input(member, name))

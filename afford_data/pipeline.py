@@ -8,7 +8,6 @@ TRIAL.mcap`` loads no Parquet or scikit-learn machinery and ``afford doctor TABL
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from inspect import signature
 from pathlib import Path
 from typing import Any
@@ -21,42 +20,18 @@ SESSION_FILE = "session.json"
 DATASET_TABLE = "features.parquet"
 
 
-# --- published splits per protocol -------------------------------------------------------------------
-
-
-def _ridge2009_splits(table: Any) -> list[Any]:
-    from afford_data import splits
-
-    return [splits.leave_one_group_out(table, "object", name="leave-one-object-out")]
-
-
-def _mar2015_splits(table: Any) -> list[Any]:
-    from afford_data import splits
-
-    return [
-        splits.per_group_fraction(table, "tool_pose", 0.75, seed=0, name="prediction"),
-        splits.leave_one_group_out(table, "tool_pose", name="leave-one-tool-pose-out"),
-    ]
-
-
-PUBLISHED_SPLITS: dict[str, Callable[[Any], list[Any]]] = {
-    "ridge2009": _ridge2009_splits,
-    "mar2015": _mar2015_splits,
-}
-
-
 def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Path | None = None,
             commands: list[str] | None = None) -> Path:
     """Publish ``table_path`` as ``<datasets_root>/<protocol>/<version>`` with the protocol's splits."""
     from afford_data import datasets, tables
 
-    registry.get(protocol)
-    if protocol not in PUBLISHED_SPLITS:
+    learner = registry.module(protocol, "learners")
+    if not hasattr(learner, "published_splits"):
         raise InputError(f"protocol {protocol!r} has no published splits defined; "
-                         f"protocols with splits: {', '.join(PUBLISHED_SPLITS)}")
+                         f"protocols with splits: {', '.join(registry.declaring('learners', 'published_splits'))}")
     table = tables.read_table(table_path)
-    registry.module(protocol, "learners").check_table(table)  # what learn refuses is never published
-    splits = PUBLISHED_SPLITS[protocol](table)
+    learner.check_table(table)  # what learn refuses is never published
+    splits = learner.published_splits(table)
     commands = list(commands or [])
     if not commands or not commands[-1].startswith("afford publish"):
         commands.append(f"afford publish {table_path} --protocol {protocol} --version {version}")
@@ -90,17 +65,12 @@ def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path 
         return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed, **options)
 
 
-QUICK_RECORDING: dict[str, dict[str, Any]] = {"mar2015": {"trials_per_pose": 3}}
-"""Protocol options of a ``--quick`` reproduction beyond ``--quick`` itself: mar2015's prediction split
-needs a test trial in every tool-pose (3 trials: 2 train, 1 test)."""
-
-
 def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, workers: int = 1,
               executor: str = "local", address: str | None = None) -> Path:
     """Record → convert → publish → learn from nothing, under ``out``; returns the report's path.
 
-    For mar2015 the report ends with the paper's online experiment (``afford_data.closed_loop``), its
-    recordings under ``out/online``.
+    A protocol with an online experiment (mar2015's, paper §III-C) ends the report with it
+    (``afford_data.closed_loop``), its recordings under ``out/online``.
     """
     from afford_data import closed_loop
 
@@ -108,7 +78,7 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
     recorder = registry.module(protocol, "recorder")
     converter = registry.module(protocol, "converters")
     registry.module(protocol, "learners")
-    options = QUICK_RECORDING.get(protocol, {}) if quick else {}
+    options = getattr(recorder, "QUICK_REPRODUCTION", {}) if quick else {}
     flags = (" --quick" if quick else "") + "".join(f" --{key.replace('_', '-')} {value}"
                                                     for key, value in options.items())
     session = recorder.record_session(out / "recordings" / protocol, seed=seed, workers=workers,
@@ -123,24 +93,25 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
     dataset = publish(table_path, protocol, "v1", datasets_root=out / "datasets", commands=commands)
     report = out / "report"
     learn(protocol, report, dataset=dataset, quick=quick, seed=seed)
-    if protocol == closed_loop.PROTOCOL:
-        online = closed_loop.run_online_experiment(dataset, out / "online", seed=seed, quick=quick,
+    if closed_loop.has_online_experiment(protocol):
+        online = closed_loop.run_online_experiment(protocol, dataset, out / "online", seed=seed, quick=quick,
                                                    rig=_read_session(session)["config"], workers=workers,
                                                    executor=executor, address=address)
-        closed_loop.add_to_report(report, online)
+        closed_loop.add_to_report(protocol, report, online)
     return report / "results.md"
 
 
 def format_metrics(results: dict[str, Any]) -> str:
     """The metrics of a results dict as aligned lines, ours (mean ± std) beside the paper's: first what a
     ``--quick`` run measured, online metrics (the closed loop's) marked as such, counts as integers."""
-    from afford_data.closed_loop import TITLES as ONLINE
+    from afford_data.closed_loop import online_metrics
 
+    online = online_metrics(results["protocol"]) if "online" in results else set()
     lines = [results["note"]] if "note" in results else []
     for name, metric in results.get("metrics", {}).items():
         paper = metric.get("paper")
         paper_text = "—" if paper is None else f"{paper:.4g}"
-        label = f"{name} (online)" if "online" in results and name in ONLINE else name
+        label = f"{name} (online)" if name in online else name
         folds = metric.get("folds") or [metric["mean"]]
         if all(isinstance(value, int) and not isinstance(value, bool) for value in folds):  # a count: k_best
             ours = f"{round(metric['mean']):<15d}"

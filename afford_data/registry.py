@@ -2,6 +2,8 @@
 
 ``recorder``, ``converters`` and ``learners`` never import each other; the CLI finds a protocol's module
 for a part here and imports it lazily, so a missing part is a clear message rather than an ImportError.
+What is a protocol's own beyond its three modules is declared in them (optional attributes, found with
+:func:`declaring`) or in companion modules ``<part>.<protocol>_<aspect>`` (:func:`companion`), never here.
 """
 
 from __future__ import annotations
@@ -52,13 +54,11 @@ def get(protocol_id: str) -> Protocol:
 
 def module(protocol_id: str, part: str) -> ModuleType:
     """The module ``<part>.<protocol_id>``, or ProtocolUnavailable saying which protocols have that part."""
-    get(protocol_id)
-    if part not in PARTS:
-        raise ValueError(f"part must be one of {PARTS}, got {part!r}")
+    name = _module_name(protocol_id, part)
     try:
-        return importlib.import_module(f"{part}.{protocol_id}")
+        return importlib.import_module(name)
     except ModuleNotFoundError as error:
-        if error.name != f"{part}.{protocol_id}":
+        if error.name != name:
             raise
         raise ProtocolUnavailable(
             f"protocol {protocol_id!r} has no {part} module yet; available for {part}: "
@@ -69,3 +69,22 @@ def module(protocol_id: str, part: str) -> ModuleType:
 def available(part: str) -> list[str]:
     """Protocol ids whose module for ``part`` exists."""
     return [pid for pid in PROTOCOLS if importlib.util.find_spec(f"{part}.{pid}") is not None]
+
+
+def declaring(part: str, name: str) -> list[str]:
+    """Protocol ids whose module for ``part`` declares the attribute ``name`` (each such module is imported)."""
+    return [pid for pid in available(part) if hasattr(module(pid, part), name)]
+
+
+def companion(protocol_id: str, part: str, aspect: str) -> ModuleType | None:
+    """The optional module ``<part>.<protocol_id>_<aspect>`` (``recorder.mar2015_online``), None when the
+    protocol has none."""
+    name = _module_name(protocol_id, part, f"_{aspect}")
+    return importlib.import_module(name) if importlib.util.find_spec(name) is not None else None
+
+
+def _module_name(protocol_id: str, part: str, suffix: str = "") -> str:
+    get(protocol_id)
+    if part not in PARTS:
+        raise ValueError(f"part must be one of {PARTS}, got {part!r}")
+    return f"{part}.{protocol_id}{suffix}"

@@ -26,6 +26,7 @@ from sklearn.base import BaseEstimator, TransformerMixin, clone
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
 from afford_data.progress import tracked
+from afford_data.splits import Split, leave_one_group_out, per_group_fraction
 from learners import baselines
 from learners.grid_search import RecursiveGridSearchSVC, edge_summary
 from learners.mar2015_categories import CategoryDiscovery, batched_kmeans, k_best_label, nearest_prototype
@@ -436,10 +437,17 @@ def check_table(feature_table: Any) -> None:
         raise ValidationFailed(f"{where}: {PROTOCOL} needs at least two tool-poses")
 
 
+def published_splits(feature_table: Any) -> list[Split]:
+    """The splits ``afford publish`` writes beside a mar2015 table (paper §III-B): ``prediction`` (3/4 of each
+    tool-pose's trials train, seed 0) and ``leave-one-tool-pose-out``."""
+    return [per_group_fraction(feature_table, GROUP_COLUMN, 0.75, seed=0, name=PREDICTION_SPLIT),
+            leave_one_group_out(feature_table, GROUP_COLUMN, name=LOO_SPLIT)]
+
+
 def _load(dataset: Path | None, table: Path | None) -> tuple[Any, dict[str, tuple[Any, str]]]:
     """The feature table and its two splits (keyed "prediction", "leave_one_out") with their source."""
     from afford_data.errors import InputError
-    from afford_data.splits import leave_one_group_out, load_split, per_group_fraction
+    from afford_data.splits import load_split
     from afford_data.tables import read_table
 
     if dataset is None and table is None:
@@ -453,8 +461,6 @@ def _load(dataset: Path | None, table: Path | None) -> tuple[Any, dict[str, tupl
             path = Path(dataset) / "splits" / f"{name}.json"
             splits[key] = (load_split(path, feature_table), f"published ({path.name})")
         return feature_table, splits
-    return feature_table, {
-        "prediction": (per_group_fraction(feature_table, GROUP_COLUMN, 0.75, seed=0, name=PREDICTION_SPLIT),
-                       "generated (seed 0, as published)"),
-        "leave_one_out": (leave_one_group_out(feature_table, GROUP_COLUMN, name=LOO_SPLIT), "generated"),
-    }
+    prediction, leave_one_out = published_splits(feature_table)
+    return feature_table, {"prediction": (prediction, "generated (seed 0, as published)"),
+                           "leave_one_out": (leave_one_out, "generated")}

@@ -28,6 +28,7 @@ from sklearn.svm import SVC
 from sklearn.utils.validation import check_array, check_is_fitted, check_random_state, check_scalar, validate_data
 
 from afford_data.progress import tracked
+from afford_data.splits import Split, leave_one_group_out
 from learners import baselines
 from learners.grid_search import edge_parameters, edge_summary
 from learners.som import HexSOM, LearningRateSchedule, Neighbourhood, SampleOrder
@@ -389,10 +390,15 @@ def check_table(feature_table: Any) -> None:
         raise ValidationFailed(f"{where}: {PROTOCOL} needs pushes of at least two objects (leave-one-object-out)")
 
 
+def published_splits(feature_table: Any) -> list[Split]:
+    """The splits ``afford publish`` writes beside a ridge2009 table: leave-one-object-out (paper §4)."""
+    return [leave_one_group_out(feature_table, GROUP_COLUMN, name=SPLIT_NAME)]
+
+
 def _load(dataset: Path | None, table: Path | None) -> tuple[Any, Any, str]:
     """The feature table, its leave-one-object-out split and where the split came from."""
     from afford_data.errors import InputError
-    from afford_data.splits import leave_one_group_out, load_split
+    from afford_data.splits import load_split
     from afford_data.tables import read_table
 
     if dataset is None and table is None:
@@ -403,7 +409,7 @@ def _load(dataset: Path | None, table: Path | None) -> tuple[Any, Any, str]:
     if dataset is not None:
         split_path = Path(dataset) / "splits" / f"{SPLIT_NAME}.json"
         return feature_table, load_split(split_path, feature_table), f"published ({split_path.name})"
-    return feature_table, leave_one_group_out(feature_table, GROUP_COLUMN, name=SPLIT_NAME), "generated"
+    return feature_table, published_splits(feature_table)[0], "generated"
 
 
 def _figures(directory: Path, model: Ridge2009AffordanceLearner, R: np.ndarray, y: np.ndarray,

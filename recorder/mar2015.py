@@ -194,6 +194,9 @@ class Config:
 DEFAULT = Config()
 QUICK = Config(tools=QUICK_TOOLS, trials_per_pose=1, resolution=(320, 240))
 """Three tools in all three poses once, small images: tests and the demo."""
+QUICK_REPRODUCTION: dict[str, Any] = {"trials_per_pose": 3}
+"""Options of ``afford reproduce mar2015 --quick`` beyond ``--quick``: the prediction split needs a test trial
+in every tool-pose (3 trials: 2 train, 1 test)."""
 
 
 # --- command line ------------------------------------------------------------------------------------

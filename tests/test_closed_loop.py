@@ -1,6 +1,6 @@
-"""The mar2015 closed loop (paper §III-C) on a dataset published from a real quick session, recorded once per
-module: hook and stick, left and right grasps, three trials each (the prediction split needs a test trial);
-then one online trial per tool-pose."""
+"""The closed loop (``afford_data.closed_loop``) with mar2015's online experiment (paper §III-C) on a dataset
+published from a real quick session, recorded once per module: hook and stick, left and right grasps, three
+trials each (the prediction split needs a test trial); then one online trial per tool-pose."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from afford_data.errors import InputError
 from afford_data.tables import read_table
 from converters import mar2015 as converter
 from learners import mar2015 as learner
+from learners import mar2015_online as online_learner
 from recorder import mar2015 as recorder
 
 OPTIONS: dict[str, Any] = {"quick": True, "tools": "hook,stick", "poses": "left,right", "trials_per_pose": 3,
@@ -63,7 +64,7 @@ def rig(session: Path) -> dict[str, Any]:
 
 @pytest.fixture(scope="module")
 def online(work: Path, dataset: Path, rig: dict[str, Any]) -> dict[str, Any]:
-    return closed_loop.run_online_experiment(dataset, work / "online", trials_per_pose=1, seed=SEED, quick=True,
+    return closed_loop.run_online_experiment("mar2015", dataset, work / "online", trials=1, seed=SEED, quick=True,
                                              rig=rig)
 
 
@@ -77,7 +78,7 @@ def test_one_new_trial_per_tool_pose_with_metrics_in_range(online: dict[str, Any
     assert (goal["paper"], error["paper"]) == (0.8651, 0.064)
     assert len(goal["folds"]) == len(error["folds"]) == len(TOOL_POSES)
     assert 0.0 <= goal["mean"] <= 1.0 and all(value in (0.0, 1.0) for value in goal["folds"])
-    assert goal["mean"] == np.mean([t["measured_m"] > closed_loop.GOAL_DISPLACEMENT_M for t in trials])
+    assert goal["mean"] == np.mean([t["measured_m"] > learner.GOAL_DISPLACEMENT_M for t in trials])
     assert 0.0 <= error["mean"] < 0.3
     assert error["mean"] == pytest.approx(np.mean([abs(t["predicted_m"] - t["measured_m"]) for t in trials]))
 
@@ -127,7 +128,7 @@ def test_the_new_trials_are_recorded_afresh_on_the_datasets_rig(online: dict[str
 
 def test_rerunning_gives_the_same_results(online: dict[str, Any], work: Path, dataset: Path,
                                           rig: dict[str, Any]) -> None:
-    again = closed_loop.run_online_experiment(dataset, work / "online", trials_per_pose=1, seed=SEED, quick=True,
+    again = closed_loop.run_online_experiment("mar2015", dataset, work / "online", trials=1, seed=SEED, quick=True,
                                               rig=rig)
     assert json.dumps(again, sort_keys=True) == json.dumps(online, sort_keys=True)
 
@@ -135,25 +136,25 @@ def test_rerunning_gives_the_same_results(online: dict[str, Any], work: Path, da
 def test_the_results_merge_into_the_learn_report(online: dict[str, Any], dataset: Path, work: Path) -> None:
     report = work / "report"
     learner.learn(report, dataset=dataset, quick=True, seed=SEED)
-    closed_loop.add_to_report(report, online)
+    closed_loop.add_to_report("mar2015", report, online)
     first = (report / "results.json").read_bytes(), (report / "results.md").read_text()
-    closed_loop.add_to_report(report, online)
+    closed_loop.add_to_report("mar2015", report, online)
     assert ((report / "results.json").read_bytes(), (report / "results.md").read_text()) == first
     results = json.loads(first[0])
     assert {"prediction_accuracy", "loo_accuracy", "goal_accuracy", "mean_abs_error"} <= set(results["metrics"])
     assert results["metrics"]["goal_accuracy"] == online["metrics"]["goal_accuracy"]
     assert results["online"]["trials"] == online["online"]["trials"]
-    assert first[1].count(closed_loop.SECTION) == 1 and "| hook/left | 1 |" in first[1]
-    assert (report / closed_loop.FIGURE).stat().st_size > 0
+    assert first[1].count(online_learner.SECTION) == 1 and "| hook/left | 1 |" in first[1]
+    assert (report / online_learner.FIGURE).stat().st_size > 0
 
 
 def test_no_trials_is_one_clear_error(dataset: Path, tmp_path: Path) -> None:
     with pytest.raises(InputError, match="at least 1"):
-        closed_loop.run_online_experiment(dataset, tmp_path, trials_per_pose=0, quick=True)
+        closed_loop.run_online_experiment("mar2015", dataset, tmp_path, trials=0, quick=True)
 
 
 def test_the_model_acts_with_a_fixed_number_of_categories(dataset: Path, rig: dict[str, Any], tmp_path: Path) -> None:
-    online = closed_loop.run_online_experiment(dataset, tmp_path, trials_per_pose=1, seed=SEED, quick=True, rig=rig,
-                                               categories=2)
+    online = closed_loop.run_online_experiment("mar2015", dataset, tmp_path, trials=1, seed=SEED, quick=True,
+                                               rig=rig, categories=2)
     assert online["online"]["k_best"] == len(online["online"]["prototypes_m"]) == 2
     assert {t["category"] for t in online["online"]["trials"]} <= {0, 1}

@@ -13,7 +13,9 @@ from typing import Any
 
 import pytest
 
-from afford_data import closed_loop, pipeline
+from afford_data import pipeline
+from learners import mar2015_online as online_learner
+from recorder import mar2015_online as online_recorder
 
 METRIC_KEYS = {"mean", "std", "paper", "folds"}
 
@@ -67,17 +69,17 @@ def test_reproduce_mar2015_quick_ends_with_the_online_experiment(tmp_path: Path)
     assert 0.0 <= results["metrics"]["goal_accuracy"]["mean"] <= 1.0
     assert len(results["metrics"]["goal_accuracy"]["folds"]) == 9
     trials = results["online"]["trials"]
-    assert len(trials) == 9 * closed_loop.QUICK_TRIALS_PER_POSE
+    assert len(trials) == 9 * online_recorder.QUICK_TRIALS_PER_POSE
     assert results["online"]["rig"]["resolution"] == [320, 240]
-    assert closed_loop.SECTION in (out / "report" / "results.md").read_text()
-    assert (out / "report" / closed_loop.FIGURE).is_file()
+    assert online_learner.SECTION in (out / "report" / "results.md").read_text()
+    assert (out / "report" / online_learner.FIGURE).is_file()
     dataset = out / "datasets" / "mar2015" / "v1"
     assert_published(dataset, "prediction")
     assert "--quick --trials-per-pose 3" in (dataset / "README.md").read_text()
 
 
 def test_printed_metrics_mark_online_ones_and_print_counts_as_integers() -> None:
-    results = {"note": "Quick run (`--quick`): …", "online": {}, "metrics": {
+    results = {"protocol": "mar2015", "note": "Quick run (`--quick`): …", "online": {}, "metrics": {
         "prediction_accuracy": {"mean": 0.75, "std": 0.25, "paper": 0.819, "folds": [0.5, 1.0]},
         "k_best": {"mean": 5.0, "std": 0.8, "paper": 3, "folds": [5]},
         "goal_accuracy": {"mean": 0.8, "std": 0.1, "paper": 0.8651, "folds": [0.7, 0.9]},

@@ -107,6 +107,8 @@ class StageSpec:
     sun_direction: tuple[float, float, float] = (-0.35, 0.3, -1.0)
     sun_colour: tuple[float, float, float] = (1.1, 1.05, 1.0)
     shadows: bool = True
+    table: bool = True
+    """Whether the stage has the table (a floor-only stage for mobile robots has none)."""
 
 
 def _render_system() -> sapien.render.RenderSystem:
@@ -186,7 +188,7 @@ class Stage:
         self.steps = 0
         self.before_step: list[Callable[[], None]] = []
         self.table_pose = sapien.Pose([0.0, 0.0, spec.table_height])
-        self.table = self._build_table()
+        self.table = self._build_table() if spec.table else None
         self.floor = self._build_floor()
         if render:
             self._light()

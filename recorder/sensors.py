@@ -127,9 +127,7 @@ class Camera:
         for name, picture_format in PICTURE_FORMATS.items():
             sapien.render.set_picture_format(name, picture_format)
         self._component = sapien.render.RenderCameraComponent(spec.width, spec.height, shader_dir(self.shader))
-        self.fx = self.fy = (spec.width / 2) / np.tan(np.deg2rad(spec.fovx_deg) / 2)
-        self._component.set_perspective_parameters(spec.near, spec.far, self.fx, self.fy,
-                                                   spec.width / 2, spec.height / 2, 0.0)
+        self.zoom(spec.fovx_deg)
         entity = sapien.Entity()
         entity.set_name(spec.name)
         entity.add_component(self._component)
@@ -138,6 +136,13 @@ class Camera:
         self.cx, self.cy = spec.width / 2 - 0.5, spec.height / 2 - 0.5
         self._pictures: dict[str, np.ndarray] = {}
         self.aim(spec.eye, spec.target)
+
+    def zoom(self, fovx_deg: float) -> None:
+        """Set the horizontal field of view (a zoom lens: the focal length changes, the principal point stays)."""
+        spec = self.spec
+        self.fx = self.fy = (spec.width / 2) / np.tan(np.deg2rad(fovx_deg) / 2)
+        self._component.set_perspective_parameters(spec.near, spec.far, self.fx, self.fy,
+                                                   spec.width / 2, spec.height / 2, 0.0)
 
     def aim(self, eye: tuple[float, float, float] | np.ndarray,
             target: tuple[float, float, float] | np.ndarray) -> None:

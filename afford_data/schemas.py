@@ -167,4 +167,43 @@ MAR2015 = TableSchema(
     },
 )
 
-SCHEMAS: dict[str, TableSchema] = {schema.protocol: schema for schema in (RIDGE2009, MAR2015)}
+_HERMANS2011_VIEWS = {  # section IV-A: three L1-normalised histograms of the whole image
+    "texton": (256, "texton histogram: pixels nearest texton {i} (Leung–Malik filter bank, 256 k-means textons)"),
+    "colour": (432, "LAB colour histogram, 12 × 6 × 6 bins (L-major), bin {i}"),
+    "sift": (512, "dense-SIFT bag of words: descriptors nearest visual word {i} (512 k-means words)"),
+}
+_HERMANS2011_BINARY = {  # section IV-B: shape, colour (not exclusive) and material, one bool column each
+    **{f"shape_{name}": f"shape attribute: {name.replace('_', ' ')}"
+       for name in ("2d_boxy", "3d_boxy", "cylindrical", "spherical")},
+    **{f"colour_{name}": f"colour attribute (several may hold): {name}"
+       for name in ("blue", "red", "yellow", "purple", "green", "orange", "black", "white", "gray")},
+    **{f"material_{name}": f"material attribute: {name}"
+       for name in ("cloth", "ceramic", "metal", "paper", "plastic", "rubber", "wood")},
+}
+_HERMANS2011_CONTINUOUS = {"height_cm": ("object height", "cm"), "width_cm": ("diameter of its footprint", "cm"),
+                           "weight_kg": ("object weight", "kg")}
+_HERMANS2011_AFFORDANCES = {  # section VI-A: the behaviour tried, success = the affordance holds
+    "pushable": "push", "rollable": "shove (push-roll)", "graspable": "grasp", "liftable": "lift",
+    "dragable": "drag", "carryable": "carry", "traversable": "traverse (drive over)",
+}
+
+HERMANS2011 = TableSchema(
+    protocol="hermans2011",
+    factors={"category": pa.string(), "instance": pa.string(), "image": pa.string()},
+    labels={**dict.fromkeys(_HERMANS2011_BINARY, pa.bool_()), **dict.fromkeys(_HERMANS2011_CONTINUOUS, pa.float64()),
+            **dict.fromkeys(_HERMANS2011_AFFORDANCES, pa.bool_())},
+    views={view: tuple(f"{i:03d}" for i in range(size)) for view, (size, _) in _HERMANS2011_VIEWS.items()},
+    units={**{name: unit for name, (_, unit) in _HERMANS2011_CONTINUOUS.items()},
+           **{f"{view}_{i:03d}": "1" for view, (size, _) in _HERMANS2011_VIEWS.items() for i in range(size)}},
+    descriptions={
+        "category": "object category: ball, book, box, container, shoe or towel",
+        "instance": "object instance id (8–12 per category)", "image": "the image file, relative to the dataset",
+        **_HERMANS2011_BINARY, **{name: text for name, (text, _) in _HERMANS2011_CONTINUOUS.items()},
+        **{name: f"affordance: the {behaviour} behaviour succeeded from every approach tried"
+           for name, behaviour in _HERMANS2011_AFFORDANCES.items()},
+        **{f"{view}_{i:03d}": text.format(i=i) for view, (size, text) in _HERMANS2011_VIEWS.items()
+           for i in range(size)},
+    },
+)
+
+SCHEMAS: dict[str, TableSchema] = {schema.protocol: schema for schema in (RIDGE2009, MAR2015, HERMANS2011)}

@@ -206,4 +206,38 @@ HERMANS2011 = TableSchema(
     },
 )
 
-SCHEMAS: dict[str, TableSchema] = {schema.protocol: schema for schema in (RIDGE2009, MAR2015, HERMANS2011)}
+_RIDGE2013_CELLS = {  # section II-C; the action frame: origin at the contact, y along the push, z up, x to its left
+    "whole": "the whole object cloud", "left": "the x-axis division's left half (x above the midpoint)",
+    "right": "the x-axis division's right half", "front": "the y-axis division's front half (nearer the pusher)",
+    "back": "the y-axis division's back half", "top": "the z-axis division's top half",
+    "bottom": "the z-axis division's bottom half",
+}
+_RIDGE2013_QUANTITIES = {"cx": ("centroid x", "m"), "cy": ("centroid y", "m"), "cz": ("centroid z", "m"),
+                         "nx": ("x component of the fitted plane's unit normal (facing the camera)", "1"),
+                         "ny": ("y component of the fitted plane's unit normal (facing the camera)", "1")}
+_RIDGE2013_FEATURES = tuple(f"{cell}_{quantity}" for cell in _RIDGE2013_CELLS for quantity in _RIDGE2013_QUANTITIES)
+_RIDGE2013_CLOUDS = {"object": "the pre-push object cloud", "effect": "the post-push object cloud"}
+
+RIDGE2013 = TableSchema(
+    protocol="ridge2013",
+    factors={"object": pa.string(), "push_region": pa.string(), "seed": pa.uint64()},
+    labels={"affordance": pa.string()},  # left_rotation, right_rotation, forward_translation, forward_topple
+    views={view: _RIDGE2013_FEATURES for view in _RIDGE2013_CLOUDS},  # O¹…O³⁵ before the push, E¹…E³⁵ after
+    units={f"{view}_{cell}_{quantity}": unit for view in _RIDGE2013_CLOUDS for cell in _RIDGE2013_CELLS
+           for quantity, (_, unit) in _RIDGE2013_QUANTITIES.items()},
+    descriptions={
+        "object": "object id (the paper's Fig. 4)", "push_region": "contact region aimed at: top, bottom, left, "
+        "right or centre of the object as seen from the camera", "seed": "trial seed (from the session seed and "
+        "trial index)", "affordance": "hand label from the object's pose change: left_rotation, right_rotation, "
+        "forward_translation or forward_topple",
+        **{f"{view}_{cell}_{quantity}": f"{text} of {where} of {cloud}, in the pre-push action frame"
+           for view, cloud in _RIDGE2013_CLOUDS.items() for cell, where in _RIDGE2013_CELLS.items()
+           for quantity, (text, _) in _RIDGE2013_QUANTITIES.items()},
+    },
+)
+RIDGE2013_REDUCED: dict[str, list[str]] = {
+    view: [column for column in RIDGE2013.view_columns(view) if column[-2:] in ("cx", "cy", "cz")]
+    for view in RIDGE2013.views}
+"""The reduced feature set of section IV-C: the cells' centroids only, per view (21 of each view's 35 columns)."""
+
+SCHEMAS: dict[str, TableSchema] = {schema.protocol: schema for schema in (RIDGE2009, RIDGE2013, MAR2015, HERMANS2011)}

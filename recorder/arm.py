@@ -5,7 +5,9 @@ Motions are straight Cartesian lines of the fingertip centre (``ee_link``) at a 
 constant-acceleration ramps, at a fixed tool orientation. A line is planned up front (one IK solve per
 physics step, warm-started from the previous one) and played back through the joint drives, so the arm
 moves and pushes through real contact. The links carry no gravity load, as the Katana's controller
-compensates it; the drives are stiff enough that contact forces bend the path by well under a millimetre.
+compensates it; the drives are stiff enough that contact forces bend the path by well under a millimetre
+(``stiffness_scale`` softens or stiffens them per trial, :mod:`recorder.variability`). Only :meth:`Arm.place`
+sets the joints directly, before a trial, where the arm touches nothing.
 """
 
 from __future__ import annotations
@@ -45,9 +47,11 @@ def tool_down(yaw: float = 0.0) -> np.ndarray:
 
 class Arm:
     """The arm fixed at ``base`` (a table-frame position) on ``stage``; call :meth:`update` before every
-    physics step (it is registered in ``stage.before_step``)."""
+    physics step (it is registered in ``stage.before_step``); ``stiffness_scale`` scales the joint drives'
+    stiffness (and their damping by its square root, keeping the damping ratio)."""
 
-    def __init__(self, stage: Stage, base: tuple[float, float, float], *, yaw: float = 0.0) -> None:
+    def __init__(self, stage: Stage, base: tuple[float, float, float], *, yaw: float = 0.0,
+                 stiffness_scale: float = 1.0) -> None:
         self._stage = stage
         loader = stage.scene.create_urdf_loader()
         builder = loader.load_file_as_articulation_builder(str(URDF))
@@ -67,7 +71,7 @@ class Arm:
         self.joints = self.articulation.active_joints
         self.joint_names = [joint.name for joint in self.joints]
         for joint in self.joints:
-            joint.set_drive_property(STIFFNESS, DAMPING)
+            joint.set_drive_property(STIFFNESS * stiffness_scale, DAMPING * float(np.sqrt(stiffness_scale)))
         self.links = {link.name: link for link in self.articulation.links}
         self._ee_index = [link.name for link in self.articulation.links].index(EE_LINK)
         self._model = self.articulation.create_pinocchio_model()

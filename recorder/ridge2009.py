@@ -42,8 +42,11 @@ after the push. With ``--image-codec png`` or ``jpeg`` the colour video is ``sen
 (:data:`recorder.scene.RENDER_PRESETS`), both recorded in the config and the trial's ``render`` metadata.
 
 The ``parameters_json`` of every TrialEvent holds the object and its expected affordance (``roll`` or
-``slide``), the push index, the object start pose (table frame), the push line and speed, and the video
-rate and size.
+``slide``), the push index, the object start pose (table frame), the push line and speed, the video rate and
+size, and ``variability``: the level and what the trial drew (:mod:`recorder.variability`,
+``assets/variability/ridge2009.yaml``: placement, the object's physics, the push, the arm's drives, exposure
+and white balance, the light of its session). ``--variability none`` records the clean rig; ``paper`` (the
+default) applies the draw on top of it and adds image noise and a disparity-based stereo range model.
 """
 
 from __future__ import annotations
@@ -75,6 +78,17 @@ from recorder.scene import (
 )
 from recorder.sensors import Camera, CameraSpec, DepthNoise
 from recorder.session import TrialTask, parse_resolution, record_protocol_session
+from recorder.variability import (
+    DEFAULT_LEVEL,
+    add_variability_argument,
+    check_level,
+    load_model,
+    noisy_colour,
+    stereo_depth,
+    stream,
+    sun,
+    vary_object,
+)
 
 PROTOCOL = "ridge2009"
 AFFORDANCES: dict[str, str] = {
@@ -101,7 +115,8 @@ FRAMES = {"stereo": "stereo_optical", "front": "camera_color_optical", "table": 
 @dataclass(frozen=True)
 class Config:
     """What a session varies: objects, pushes per object, video rate and size, stereo size, depth noise,
-    push speed (m/s), the time limit after the push (s), the render preset and how the video is stored."""
+    push speed (m/s), the time limit after the push (s), the render preset, how the video is stored and the
+    trial-to-trial variability (``none`` or ``paper``)."""
 
     objects: tuple[str, ...] = tuple(AFFORDANCES)
     pushes: int = 20
@@ -114,6 +129,7 @@ class Config:
     compression: str = "zstd"
     render: str = DEFAULT_RENDER
     image_codec: str = "raw"
+    variability: str = DEFAULT_LEVEL
 
     @property
     def trials(self) -> int:
@@ -130,9 +146,9 @@ class Config:
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> Config:
-        """The inverse of :meth:`to_json`."""
-        return cls(**{**data, "objects": tuple(data["objects"]), "resolution": tuple(data["resolution"]),
-                      "stereo_resolution": tuple(data["stereo_resolution"])})
+        """The inverse of :meth:`to_json` (a config without ``variability`` was recorded before the model: none)."""
+        return cls(**{"variability": "none", **data, "objects": tuple(data["objects"]),
+                      "resolution": tuple(data["resolution"]), "stereo_resolution": tuple(data["stereo_resolution"])})
 
     def validate(self) -> Config:
         """This config, or InputError naming what is wrong."""
@@ -157,6 +173,7 @@ class Config:
             raise InputError(f"--time-limit must be between 0.5 and 60 s, got {self.time_limit}")
         render_preset(self.render)
         check_image_codec(self.image_codec)
+        check_level(self.variability)
         return self
 
 
@@ -182,13 +199,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--time-limit", type=float, metavar="S",
                        help="seconds after the push to wait for the object to rest (default 6)")
     add_render_arguments(group)
+    add_variability_argument(group)
 
 
 def make_config(*, quick: bool = False, objects: str | Sequence[str] | None = None, pushes: int | None = None,
                 fps: int | None = None, resolution: str | tuple[int, int] | None = None,
                 depth_noise: str | bool | None = None, push_speed: float | None = None,
                 time_limit: float | None = None, render: str | None = None,
-                image_codec: str | None = None) -> Config:
+                image_codec: str | None = None, variability: str | None = None) -> Config:
     """The session config from the protocol options (None = the default, or the --quick default)."""
     config = QUICK if quick else DEFAULT
     changes: dict[str, Any] = {}
@@ -212,6 +230,8 @@ def make_config(*, quick: bool = False, objects: str | Sequence[str] | None = No
         changes["render"] = render
     if image_codec is not None:
         changes["image_codec"] = image_codec
+    if variability is not None:
+        changes["variability"] = variability
     return replace(config, **changes).validate()
 
 
@@ -248,23 +268,39 @@ def front_camera(config: Config) -> CameraSpec:
 
 
 class Push(Episode):
-    """One push of one object on a fresh stage; ``render=False`` runs the physics alone (no cameras)."""
+    """One push of one object on a fresh stage; ``render=False`` runs the physics alone (no cameras).
 
-    def __init__(self, config: Config, object_id: str, seed: int, *, render: bool = True) -> None:
+    The trial's variability is drawn from its own generators (``seed``'s ``draw`` stream; the light from trial
+    ``index``'s lighting session of ``session_seed``, or the trial's own draw without one), so the rig's own
+    placement noise and everything drawn before the model existed stay as they were."""
+
+    def __init__(self, config: Config, object_id: str, seed: int, *, render: bool = True,
+                 session_seed: int | None = None, index: int = 0) -> None:
         self.config = config
-        self.spec = objects.get(object_id)
+        self.model = load_model(PROTOCOL, config.variability)
+        lighting = None if session_seed is None else self.model.session_generator(session_seed, index)
+        self.draw = self.model.draw(stream(seed, "draw"), lighting)
+        self.sensing_rng = stream(seed, "sensing")
+        draw = self.draw
+        self.spec = vary_object(objects.get(object_id), draw)
         self.rng = np.random.default_rng(seed)
-        self.stage = Stage(StageSpec(), render=render, preset=render_preset(config.render))
-        self.arm = Arm(self.stage, ARM_BASE)
+        stage = StageSpec()
+        light = sun(stage.sun_direction, stage.sun_colour, stage.ambient, draw)
+        self.stage = Stage(replace(stage, **light), render=render, preset=render_preset(config.render))
+        self.arm = Arm(self.stage, ARM_BASE, stiffness_scale=draw["arm.stiffness_scale"])
         # Centred at the start position, a hair above the table so it settles onto it.
-        start = (*OBJECT_START, self.spec.rest_height + 0.0005)
-        self.start_pose = placement(start, 0.0, self.rng, position_sigma=PLACEMENT_SIGMA, yaw_sigma_deg=YAW_SIGMA_DEG)
+        start = (OBJECT_START[0] + draw["placement.dx_m"], OBJECT_START[1] + draw["placement.dy_m"],
+                 self.spec.rest_height + 0.0005)
+        self.start_pose = placement(start, np.deg2rad(draw["placement.dyaw_deg"]), self.rng,
+                                    position_sigma=PLACEMENT_SIGMA, yaw_sigma_deg=YAW_SIGMA_DEG)
         self.object = self.stage.add_object(self.spec, self.start_pose)
         self.body = objects.body_of(self.object)
         self.stereo = Camera(self.stage, stereo_camera(config)) if render else None
         self.front = Camera(self.stage, front_camera(config)) if render else None
-        self.push_start = np.array([PUSH_START_X, 0.0, PUSH_HEIGHT])
-        self.push_end = np.array([PUSH_END_X, 0.0, PUSH_HEIGHT])
+        line = np.array([0.0, draw["push.line_dy_m"], PUSH_HEIGHT + draw["push.height_dz_m"]])
+        self.push_start = np.array([PUSH_START_X, 0.0, 0.0]) + line
+        self.push_end = np.array([PUSH_END_X, 0.0, 0.0]) + line
+        self.push_speed = config.push_speed * draw["push.speed_scale"]
         self.arm.place(tuple(np.add(self.push_start, [0.0, 0.0, WAIT_HEIGHT])))
         self.phase = "trial_start"
 
@@ -274,10 +310,11 @@ class Push(Episode):
             "affordance": AFFORDANCES[self.spec.id],
             "object_start": {"position": _rounded(self.start_pose.p), "quaternion_wxyz": _rounded(self.start_pose.q),
                              "frame": "table"},
-            "push": {"start": self.push_start.tolist(), "end": self.push_end.tolist(), "frame": "table",
-                     "speed": self.config.push_speed, "tool": "fingers down, last links orthogonal to the table"},
+            "push": {"start": _rounded(self.push_start), "end": _rounded(self.push_end), "frame": "table",
+                     "speed": round(self.push_speed, 9), "tool": "fingers down, last links orthogonal to the table"},
             "video": {"fps": self.config.fps, "width": self.config.resolution[0],
                       "height": self.config.resolution[1]},
+            "variability": {"level": self.config.variability, "draw": self.draw},
         }
 
     def run(self, observer: Observer) -> None:
@@ -289,7 +326,7 @@ class Push(Episode):
         self.arm.move_line(tuple(self.push_start), APPROACH_SPEED)
         self._until(lambda: self.arm.idle, observer)
         self._enter("action_start", observer)
-        self.arm.move_line(tuple(self.push_end), self.config.push_speed)
+        self.arm.move_line(tuple(self.push_end), self.push_speed)
         self._until(lambda: self.arm.idle, observer)
         self._enter("action_end", observer)
         self.arm.move_line(tuple(np.add(self.push_end, [0.0, 0.0, LIFT_HEIGHT])), LIFT_SPEED)
@@ -332,6 +369,13 @@ class McapLog:
         self.video = False
         self.frames = 0
         self.noise = STEREO_NOISE if push.config.depth_noise else DepthNoise()
+        stereo = push.model.sensor("stereo")
+        self.stereo_noise = replace(stereo, focal_px=push.stereo.fx) if stereo and push.config.depth_noise else None
+        """The stereo range model of the ``paper`` level (replacing :data:`STEREO_NOISE`), or None."""
+        self.colour = {name: spec.for_trial(push.draw, prefix) for name, prefix in (("camera", "camera"),
+                                                                                   ("stereo_intensity", "stereo"))
+                       if (spec := push.model.sensor(name)) is not None}
+        """Image noise per camera (``camera``: the front video; ``stereo_intensity``), empty when clean."""
         self.codec = push.config.image_codec
         self._frame_at: int | None = None
         """Log time of the video frame being rendered, whose messages are not yet written."""
@@ -392,9 +436,13 @@ class McapLog:
         camera, frame = push.stereo, FRAMES["stereo"]
         camera.capture()
         truth = camera.depth()
-        noisy = self.noise.apply(truth, push.rng)
+        if self.stereo_noise is None:
+            noisy = self.noise.apply(truth, push.rng)
+        else:
+            noisy = stereo_depth(truth, push.sensing_rng, self.stereo_noise)
         write = self.writer.write
-        write("/stereo/left/image_raw", messages.image_from_array(camera.image(), "mono8", now, frame), now)
+        write("/stereo/left/image_raw", messages.image_from_array(self._seen(push, "stereo_intensity", camera.image()),
+                                                                  "mono8", now, frame), now)
         write("/stereo/depth/image_raw",
               messages.image_from_array(messages.metres_to_depth_mm(noisy), "16UC1", now, frame), now)
         write("/stereo/left/camera_info", camera.camera_info(now), now)
@@ -413,7 +461,8 @@ class McapLog:
         if self._frame_at is None:
             return
         camera, frame, now, write = push.front, FRAMES["front"], self._frame_at, self.writer.write
-        write("/camera/color/image_raw", messages.image_message(camera.image(), "rgb8", now, frame, self.codec), now)
+        write("/camera/color/image_raw",
+              messages.image_message(self._seen(push, "camera", camera.image()), "rgb8", now, frame, self.codec), now)
         write("/camera/color/camera_info", camera.camera_info(now), now)
         write("/groundtruth/camera/color/mask",
               messages.image_from_array(camera.mask(push.object), "mono8", now, frame), now)
@@ -421,6 +470,11 @@ class McapLog:
         for topic, message, time_ns in self._held:
             write(topic, message, time_ns)
         self._held.clear()
+
+    def _seen(self, push: Push, camera: str, image: np.ndarray) -> np.ndarray:
+        """``image`` as ``camera`` reads it: with its noise, exposure and white balance at level ``paper``."""
+        spec = self.colour.get(camera)
+        return image if spec is None else noisy_colour(image, push.sensing_rng, spec)
 
 
 def _rounded(values: Any) -> list[float]:
@@ -436,7 +490,7 @@ def record_trial(task: TrialTask) -> dict[str, Any]:
     """Record trial ``task.index`` to ``task.path``; returns its summary for session.json."""
     config = Config.from_json(dict(task.config))
     object_id, push_index = config.trial(task.index)
-    push = Push(config, object_id, task.seed)
+    push = Push(config, object_id, task.seed, session_seed=task.session_seed, index=task.index)
     metadata = {**task.metadata(), "render": render_preset(config.render).metadata()}
     with RecordingWriter(task.path, compression=config.compression, metadata=metadata,
                          queue_size=RECORDING_QUEUE_SIZE) as writer:

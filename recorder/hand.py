@@ -51,10 +51,13 @@ def _pose(rotation: np.ndarray, position: np.ndarray | tuple[float, ...] = (0.0,
 class Hand:
     """A hand holding ``tool`` of ``tool_set`` in grasp ``pose`` (turned a further ``turn_deg`` about the
     handle) on ``stage``; :meth:`update` runs before every physics step (it is registered in
-    ``stage.before_step``)."""
+    ``stage.before_step``). ``stiffness_scale`` (linear, angular) scales the drive's stiffness, and its damping
+    by the square root (the same damping ratio): the compliance of the arm and of the grasp, which lets the
+    tool turn in the hand under load (:mod:`recorder.variability`)."""
 
     def __init__(self, stage: Stage, tool: tools.ToolSpec, pose: str, *, turn_deg: float = 0.0,
-                 render: bool = True, tool_set: tools.ToolSet | None = None) -> None:
+                 render: bool = True, tool_set: tools.ToolSet | None = None,
+                 stiffness_scale: tuple[float, float] = (1.0, 1.0)) -> None:
         self._stage = stage
         self.tool = tool
         self.tool_set = tool_set or tools.TOOL_SETS[tools.DEFAULT_TOOL_SET]
@@ -78,10 +81,12 @@ class Hand:
         self.body = self.entity.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
         self.body.disable_gravity = True
         self.drive = sapien.physx.PhysxDriveComponent(self.body)
+        linear, angular = (_scaled(drive, scale) for drive, scale in zip((LINEAR_DRIVE, ANGULAR_DRIVE),
+                                                                          stiffness_scale, strict=True))
         for axis in (self.drive.set_drive_property_x, self.drive.set_drive_property_y,
                      self.drive.set_drive_property_z):
-            axis(*LINEAR_DRIVE)
-        self.drive.set_drive_property_slerp(*ANGULAR_DRIVE)
+            axis(*linear)
+        self.drive.set_drive_property_slerp(*angular)
         self.entity.add_component(self.drive)
         self._plan: deque[tuple[sapien.Pose, np.ndarray, np.ndarray]] = deque()
         """Queued drive targets: (pose, linear velocity, angular velocity), one per physics step."""
@@ -171,6 +176,12 @@ class Hand:
 
 
 _STILL = np.zeros(3, dtype=np.float32)
+
+
+def _scaled(drive: tuple[float, float, float], scale: float) -> tuple[float, float, float]:
+    """A drive's (stiffness, damping, force limit) with the stiffness scaled and the damping ratio kept."""
+    stiffness, damping, limit = drive
+    return stiffness * scale, damping * float(np.sqrt(scale)), limit
 
 
 def _rotation_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -56,7 +56,12 @@ Default session: 7 tools × 3 poses × 20 trials = 420 trials, interleaved (tria
 Two noises vary the trials beyond the view pose and the cube's placement: ``--tracker-noise`` (sigma of
 the aimed-at cube position, default 2 mm) and ``--grasp-turn`` (sigma of how far each hand-over turns the
 tool about its handle, default 0°: the paper's simulator fixes the grasp; the tooltip stays put either way).
-``docs/mar2015-categories/`` measures what they do to the discovered categories.
+``docs/mar2015-categories/`` measures what they do to the discovered categories. ``--variability paper`` (the
+default; :mod:`recorder.variability`, ``assets/variability/mar2015.yaml``) adds on top of them the cube's
+physics, a reaching error (a bias per trial and a jitter per pull, the pull events' ``reach_error_m``), the
+pull speed, a further grasp turn, the compliance of the hand's drive, the eye's exposure, white balance and
+image noise, and the light of the trial's session; the trial parameters' ``variability`` holds the draw;
+``none`` records the clean rig.
 
 The closed loop uses :func:`perform_pull`: one pull of a tool-pose from a chosen offset on a fresh,
 unrendered stage, returning the cube's displacement.
@@ -86,6 +91,16 @@ from recorder.scene import DEFAULT_RENDER, Stage, StageSpec, add_render_argument
 from recorder.sensors import Camera, CameraSpec
 from recorder.session import TrialTask, parse_resolution, record_protocol_session
 from recorder.tools import DEFAULT_TOOL_SET
+from recorder.variability import (
+    DEFAULT_LEVEL,
+    add_variability_argument,
+    check_level,
+    load_model,
+    noisy_colour,
+    stream,
+    sun,
+    vary_object,
+)
 
 PROTOCOL = "mar2015"
 OFFSETS_M: tuple[float, ...] = tuple(round(cm / 100.0, 2) for cm in range(-5, 6))
@@ -124,7 +139,7 @@ class Config:
     its handle away from the grasp's nominal orientation (0: every trial holds it exactly; the tooltip stays
     put either way), and ``tracker_noise``, the sigma (m) of the cube position each approach aims at; and the
     render preset and how the eye's images are stored; ``tool_set`` names the tools, grasps and cube
-    (:data:`recorder.tools.TOOL_SETS`)."""
+    (:data:`recorder.tools.TOOL_SETS`); ``variability`` the trial-to-trial variability (``none`` or ``paper``)."""
 
     tools: tuple[str, ...] = TOOL_NAMES
     poses: tuple[str, ...] = POSE_NAMES
@@ -137,6 +152,7 @@ class Config:
     render: str = DEFAULT_RENDER
     image_codec: str = "raw"
     tool_set: str = DEFAULT_TOOL_SET
+    variability: str = DEFAULT_LEVEL
 
     @property
     def tool_poses(self) -> list[tuple[str, str]]:
@@ -159,8 +175,8 @@ class Config:
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> Config:
-        """The inverse of :meth:`to_json`."""
-        return cls(**{**data, "tools": tuple(data["tools"]), "poses": tuple(data["poses"]),
+        """The inverse of :meth:`to_json` (a config without ``variability`` was recorded before the model: none)."""
+        return cls(**{"variability": "none", **data, "tools": tuple(data["tools"]), "poses": tuple(data["poses"]),
                       "resolution": tuple(data["resolution"])})
 
     def validate(self) -> Config:
@@ -188,6 +204,7 @@ class Config:
             raise InputError(f"--tracker-noise must be between 0 and 0.03 m, got {self.tracker_noise}")
         render_preset(self.render)
         check_image_codec(self.image_codec)
+        check_level(self.variability)
         return self
 
 
@@ -224,13 +241,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--tracker-noise", type=float, metavar="M",
                        help=f"sigma of the cube position each approach aims at (default {TRACKER_NOISE})")
     add_render_arguments(group)
+    add_variability_argument(group)
 
 
 def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None,
                 poses: str | Sequence[str] | None = None, trials_per_pose: int | None = None,
                 resolution: str | tuple[int, int] | None = None, pull_speed: float | None = None,
                 grasp_turn: float | None = None, tracker_noise: float | None = None, render: str | None = None,
-                image_codec: str | None = None, tool_set: str | None = None) -> Config:
+                image_codec: str | None = None, tool_set: str | None = None,
+                variability: str | None = None) -> Config:
     """The session config from the protocol options (None = the default, or the --quick default; without
     ``tools``, those of the tool set)."""
     config = QUICK if quick else DEFAULT
@@ -256,6 +275,8 @@ def make_config(*, quick: bool = False, tools: str | Sequence[str] | None = None
         changes["render"] = render
     if image_codec is not None:
         changes["image_codec"] = image_codec
+    if variability is not None:
+        changes["variability"] = variability
     return replace(config, **changes).validate()
 
 
@@ -302,22 +323,37 @@ def eye_camera(config: Config) -> CameraSpec:
 class Trial(Episode):
     """One tool-pose on a fresh stage: a tool view and pulls; ``render=False`` runs the physics alone."""
 
-    def __init__(self, config: Config, tool: str, pose: str, seed: int, *, render: bool = True) -> None:
+    def __init__(self, config: Config, tool: str, pose: str, seed: int, *, render: bool = True,
+                 session_seed: int | None = None, index: int = 0) -> None:
         self.config = config
         self.tool_set = tools.tool_set(config.tool_set)
         self.tool = self.tool_set.get(tool)
         self.pose = pose
         self.rng = np.random.default_rng(seed)
-        self.stage = Stage(StageSpec(), render=render, preset=render_preset(config.render))
-        self.cube_spec = cube_spec(self.tool_set)
+        # The variability draws from its own generators (the light from trial ``index``'s session of
+        # ``session_seed``, or the trial's draw without one), so the rig's own noises stay as they were.
+        self.model = load_model(PROTOCOL, config.variability)
+        lighting = None if session_seed is None else self.model.session_generator(session_seed, index)
+        self.draw = draw = self.model.draw(stream(seed, "draw"), lighting)
+        self.reach_rng, self.sensing_rng = stream(seed, "reach"), stream(seed, "sensing")
+        self.reach_bias = np.array([draw["reach.bias_x_m"], draw["reach.bias_y_m"], draw["reach.bias_z_m"]])
+        self.reach_error = np.zeros(3)
+        """The reaching error of the current pull (table axes, m): the trial's bias plus the pull's jitter."""
+        self.pull_speed = config.pull_speed * draw["pull.speed_scale"]
+        stage = StageSpec()
+        light = sun(stage.sun_direction, stage.sun_colour, stage.ambient, draw)
+        self.stage = Stage(replace(stage, **light), render=render, preset=render_preset(config.render))
+        self.cube_spec = vary_object(cube_spec(self.tool_set), draw, prefix="cube")
         self.cube = objects.build(self.stage.scene, self.cube_spec, render=render)
         self.cube_body = objects.body_of(self.cube)
         self.home = self._placement(CUBE_HOME, CUBE_JITTER, CUBE_YAW_DEG)
         self._put_cube(self.home)
         # Drawn only when it varies, so sessions recorded before the option existed resume unchanged.
         self.grasp_turn_deg = float(self.rng.normal(0.0, config.grasp_turn_deg)) if config.grasp_turn_deg else 0.0
+        self.grasp_turn_deg += draw["grasp.turn_deg"]
         self.hand = Hand(self.stage, self.tool, pose, turn_deg=self.grasp_turn_deg, render=render,
-                         tool_set=self.tool_set)
+                         tool_set=self.tool_set, stiffness_scale=(draw["hand.linear_stiffness_scale"],
+                                                                  draw["hand.angular_stiffness_scale"]))
         self.hand.place(self._rest())
         self.eye = Camera(self.stage, eye_camera(config)) if render else None
         self.phase = "trial_start"
@@ -335,9 +371,10 @@ class Trial(Episode):
             "tool_set": self.tool_set.name,
             "cube": {"size": self.tool_set.cube.size, "home": np.round(self.home.p, 6).tolist(),
                      "frame": FRAMES["table"]},
-            "behind_m": BEHIND, "drag_m": DRAG, "pull_speed": self.config.pull_speed,
+            "behind_m": BEHIND, "drag_m": DRAG, "pull_speed": round(self.pull_speed, 9),
             "tooltip_in_hand": np.round(self.hand.grasp.p, 6).tolist(), "grasp_turn_deg": round(self.grasp_turn_deg, 6),
             "image": {"width": self.config.resolution[0], "height": self.config.resolution[1]},
+            "variability": {"level": self.config.variability, "draw": self.draw},
         }
 
     # --- the protocol -------------------------------------------------------------------------------
@@ -392,7 +429,9 @@ class Trial(Episode):
         before = self.cube.pose.p.copy()
         tracked = self.stage.to_table(before)[:2] + self.rng.normal(0.0, self.config.tracker_noise, 2)
         aim = (tracked[0] + BEHIND, tracked[1] + offset)
-        target = self.stage.to_world([*aim, self.tool_set.tip_height(offset)])
+        jitter = self.model.draw_action(self.reach_rng)
+        self.reach_error = self.reach_bias + np.array([jitter[f"reach.d{axis}_m"] for axis in "xyz"])
+        target = self.stage.to_world([*aim, self.tool_set.tip_height(offset)]) + self.reach_error
         approach = self.tool_set.approach_height_m
         orientation = self.hand.pull_orientation(aim)
         lowered = self.hand.hand_for_tooltip(target, orientation)
@@ -402,7 +441,7 @@ class Trial(Episode):
         # Lowered, dragged and lifted by the hand's drive: a tool that comes down on the cube presses on it and
         # the contact decides what the drag does (recorder.hand).
         self.hand.move_to(lowered, LOWER_SPEED)
-        self.hand.move_to(sapien.Pose(list(lowered.p - [DRAG, 0.0, 0.0]), list(lowered.q)), self.config.pull_speed)
+        self.hand.move_to(sapien.Pose(list(lowered.p - [DRAG, 0.0, 0.0]), list(lowered.q)), self.pull_speed)
         self.hand.move_to(sapien.Pose(list(lowered.p - [DRAG, 0.0, -approach]), list(lowered.q)), LIFT_SPEED)
         self.hand.move_to(self._rest(), TRANSIT_SPEED)
         self._until(lambda: self.hand.idle, observer)
@@ -506,6 +545,9 @@ class McapLog:
         self.state_every = rate // STATE_RATE
         self.codec = trial.config.image_codec
         self.images = 0
+        eye = trial.model.sensor("eye")
+        self.colour = None if eye is None else eye.for_trial(trial.draw, "eye")
+        """The eye's image noise, exposure and white balance at level ``paper`` (None: clean)."""
 
     def event(self, trial: Trial, phase: str) -> None:
         now = trial.stage.time_ns
@@ -513,7 +555,8 @@ class McapLog:
             self._static_transforms(trial, now)
         parameters = dict(self.parameters)
         if trial.pull_index is not None:
-            parameters.update(pull=trial.pull_index, offset_m=trial.offset)
+            parameters.update(pull=trial.pull_index, offset_m=trial.offset,
+                              reach_error_m=[round(float(e), 9) for e in trial.reach_error])
         self.writer.write("/afford/trial", messages.trial_event(
             now, protocol=PROTOCOL, session=self.task.session, trial_index=self.task.index, phase=phase,
             object_id="cube", action="pull", seed=self.task.seed,
@@ -547,7 +590,8 @@ class McapLog:
         assert eye is not None, "a recorded trial renders"
         eye.capture()
         write("/tf", messages.tf_message([self._hand_transform(trial, now), eye.transform(now)]), now)
-        write("/camera/left/image_raw", messages.image_message(eye.rgb(), "rgb8", now, frame, self.codec), now)
+        image = eye.rgb() if self.colour is None else noisy_colour(eye.rgb(), trial.sensing_rng, self.colour)
+        write("/camera/left/image_raw", messages.image_message(image, "rgb8", now, frame, self.codec), now)
         write("/camera/left/camera_info", eye.camera_info(now), now)
         write("/groundtruth/camera/left/mask", messages.image_from_array(eye.mask(subject), "mono8", now, frame),
               now)
@@ -579,7 +623,7 @@ def record_trial(task: TrialTask) -> dict[str, Any]:
     """Record trial ``task.index`` to ``task.path``; returns its summary for session.json."""
     config = Config.from_json(dict(task.config))
     tool, pose, repetition = config.trial(task.index)
-    trial = Trial(config, tool, pose, task.seed)
+    trial = Trial(config, tool, pose, task.seed, session_seed=task.session_seed, index=task.index)
     metadata = {**task.metadata(), "render": render_preset(config.render).metadata()}
     with RecordingWriter(task.path, compression=config.compression, metadata=metadata,
                          queue_size=RECORDING_QUEUE_SIZE) as writer:

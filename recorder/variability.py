@@ -168,14 +168,15 @@ class VariabilityModel:
         return {value.name: float(value.nominal) for value in self.values if value.per in per}
 
     def draw(self, rng: np.random.Generator, session_rng: np.random.Generator | None = None) -> TrialDraw:
-        """One trial's values: per-trial values from ``rng``, per-session ones from ``session_rng`` (default
-        ``rng``), in the file's order; at level ``none`` the nominal values, consuming nothing. Per-action
-        values are :meth:`draw_action`'s."""
+        """One trial's values in the file's order: per-trial values from ``rng``, then per-session ones from
+        ``session_rng`` (default: further draws of ``rng``), so the per-trial values do not depend on it; at
+        level ``none`` the nominal values, consuming nothing. Per-action values are :meth:`draw_action`'s."""
         if self.level == "none":
             return self.nominal()
+        drawn = {value.name: round(value.draw(rng), 9) for value in self.values if value.per == "trial"}
         session_rng = rng if session_rng is None else session_rng
-        return {value.name: round(value.draw(session_rng if value.per == "session" else rng), 9)
-                for value in self.values if value.per != "action"}
+        drawn.update({value.name: round(value.draw(session_rng), 9) for value in self.values if value.per == "session"})
+        return {value.name: drawn[value.name] for value in self.values if value.name in drawn}
 
     def draw_action(self, rng: np.random.Generator) -> TrialDraw:
         """The per-action values (``per: action``) of one action of a trial (e.g. one pull)."""

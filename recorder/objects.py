@@ -4,7 +4,8 @@ An object is a list of primitive parts (box, cylinder, sphere) in its own frame:
 bounding box, z up as it rests. Mass is spread over the colliding parts by volume and set explicitly, so a
 compound's inertia is that of its real shape. Cylinders collide as capsules of the same radius and overall
 length: PhysX's own cylinder gains energy while rolling, a capsule rolls smoothly, and a lying cylinder
-touches the table along the same line either way. PhysX has no rolling resistance, so
+touches the table along the same line either way; a part marked ``flat_ends`` (an upright bottle, which a
+capsule's round end could not stand on) collides as PhysX's cylinder. PhysX has no rolling resistance, so
 :class:`RollingResistance` applies it as a torque each step.
 """
 
@@ -45,6 +46,8 @@ class Part:
     axis: Literal["x", "y", "z"] = "z"
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     collide: bool = True
+    flat_ends: bool = False
+    """A cylinder that collides as PhysX's flat-ended cylinder, not a capsule: one that stands on an end."""
 
     @property
     def volume(self) -> float:
@@ -139,9 +142,9 @@ def _part(data: dict[str, Any]) -> Part:
 
 
 @cache
-def library() -> dict[str, ObjectSpec]:
-    """Every object of ``assets/objects.yaml`` by id."""
-    text = (resources.files("recorder") / "assets" / "objects.yaml").read_text()
+def library(asset: str = "objects.yaml") -> dict[str, ObjectSpec]:
+    """Every object of ``assets/<asset>`` (default the shared library; a protocol may keep its own) by id."""
+    text = (resources.files("recorder") / "assets" / asset).read_text()
     specs = {}
     for object_id, data in yaml.safe_load(text).items():
         try:
@@ -154,19 +157,19 @@ def library() -> dict[str, ObjectSpec]:
                 parts=tuple(_part(p) for p in data["parts"]),
             )
         except (KeyError, TypeError, ValueError) as error:
-            raise ValueError(f"objects.yaml: object {object_id!r} is malformed: {error}") from None
+            raise ValueError(f"{asset}: object {object_id!r} is malformed: {error}") from None
         if not spec.colliding:
-            raise ValueError(f"objects.yaml: object {object_id!r} has no colliding part")
+            raise ValueError(f"{asset}: object {object_id!r} has no colliding part")
         specs[object_id] = spec
     return specs
 
 
-def get(object_id: str) -> ObjectSpec:
-    """The library object ``object_id``, or UnknownObject naming the known ids."""
+def get(object_id: str, asset: str = "objects.yaml") -> ObjectSpec:
+    """The object ``object_id`` of library ``asset``, or UnknownObject naming the known ids."""
     try:
-        return library()[object_id]
+        return library(asset)[object_id]
     except KeyError:
-        raise UnknownObject(f"unknown object id {object_id!r}; known objects: {', '.join(library())}") from None
+        raise UnknownObject(f"unknown object id {object_id!r}; known objects: {', '.join(library(asset))}") from None
 
 
 def build(scene: sapien.Scene, spec: ObjectSpec, *, render: bool = True) -> sapien.Entity:
@@ -178,6 +181,9 @@ def build(scene: sapien.Scene, spec: ObjectSpec, *, render: bool = True) -> sapi
             builder.add_box_collision(part.local_pose(), half_size=[s / 2 for s in part.size], material=material)
         elif part.shape == "sphere":
             builder.add_sphere_collision(part.local_pose(), radius=part.radius, material=material)
+        elif part.flat_ends:
+            builder.add_cylinder_collision(part.local_pose(), radius=part.radius, half_length=part.length / 2,
+                                           material=material)
         else:
             half_length = max(part.length / 2 - part.radius, 1e-4)
             builder.add_capsule_collision(part.local_pose(), radius=part.radius, half_length=half_length,

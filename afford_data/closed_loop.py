@@ -49,7 +49,7 @@ class OnlinePlan:
 
 def has_online_experiment(protocol: str) -> bool:
     """Whether ``protocol`` declares both halves of a closed loop."""
-    return all(registry.companion(protocol, part, ASPECT) for part in ("recorder", "learners"))
+    return all(registry.companion(protocol, part, ASPECT) is not None for part in ("recorder", "learners"))
 
 
 def online_metrics(protocol: str) -> set[str]:
@@ -120,8 +120,8 @@ def add_to_report(protocol: str, report: Path, online: Mapping[str, Any]) -> Non
 
 def _halves(protocol: str) -> tuple[ModuleType, ModuleType]:
     """The recorder's and the learner's online modules of ``protocol``; InputError when it has no closed loop."""
-    halves = tuple(registry.companion(protocol, part, ASPECT) for part in ("recorder", "learners"))
-    if not all(halves):
+    performer, chooser = (registry.companion(protocol, part, ASPECT) for part in ("recorder", "learners"))
+    if performer is None or chooser is None:
         raise InputError(f"protocol {protocol!r} has no online experiment (recorder/{protocol}_{ASPECT}.py and "
                          f"learners/{protocol}_{ASPECT}.py)")
-    return halves  # type: ignore[return-value]
+    return performer, chooser

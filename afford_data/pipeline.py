@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from inspect import signature
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from afford_data import registry
@@ -25,10 +26,7 @@ def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Pat
     """Publish ``table_path`` as ``<datasets_root>/<protocol>/<version>`` with the protocol's splits."""
     from afford_data import datasets, tables
 
-    learner = registry.module(protocol, "learners")
-    if not hasattr(learner, "published_splits"):
-        raise InputError(f"protocol {protocol!r} has no published splits defined; "
-                         f"protocols with splits: {', '.join(registry.declaring('learners', 'published_splits'))}")
+    learner = _splitting_learner(protocol)
     table = tables.read_table(table_path)
     learner.check_table(table)  # what learn refuses is never published
     splits = learner.published_splits(table)
@@ -37,6 +35,15 @@ def publish(table_path: Path, protocol: str, version: str, *, datasets_root: Pat
         commands.append(f"afford publish {table_path} --protocol {protocol} --version {version}")
     card = {"commands": commands}
     return datasets.publish(table_path, protocol, version, datasets_root or datasets.PUBLISH_ROOT, splits, card)
+
+
+def _splitting_learner(protocol: str) -> ModuleType:
+    """The learners module of ``protocol``; InputError when it declares no ``published_splits``."""
+    learner = registry.module(protocol, "learners")
+    if not hasattr(learner, "published_splits"):
+        raise InputError(f"protocol {protocol!r} has no published splits defined; "
+                         f"protocols with splits: {', '.join(registry.declaring('learners', 'published_splits'))}")
+    return learner
 
 
 def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path | None = None,
@@ -77,7 +84,7 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
     out = Path(out)
     recorder = registry.module(protocol, "recorder")
     converter = registry.module(protocol, "converters")
-    registry.module(protocol, "learners")
+    _splitting_learner(protocol)  # before the recording, not after it
     options = getattr(recorder, "QUICK_REPRODUCTION", {}) if quick else {}
     flags = (" --quick" if quick else "") + "".join(f" --{key.replace('_', '-')} {value}"
                                                     for key, value in options.items())

@@ -43,3 +43,11 @@ def test_only_mar2015_declares_quick_reproduction_options_and_an_online_experime
     assert closed_loop.online_metrics("ridge2009") == set()
     with pytest.raises(InputError, match=r"ridge2009.*no online experiment"):
         closed_loop.run_online_experiment("ridge2009", ROOT / "ridge2009" / "v1", Path("unused"))
+
+
+def test_reproduce_refuses_a_protocol_without_splits_before_recording(tmp_path: Path,
+                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delattr(learners.ridge2009, "published_splits")
+    with pytest.raises(InputError, match="has no published splits defined"):
+        pipeline.reproduce("ridge2009", tmp_path / "out", quick=True)
+    assert not (tmp_path / "out").exists()

@@ -211,6 +211,29 @@ def leave_one_group_out(table: FeatureTable | Samples, group_column: str, *, nam
                   {"group_column": group_column}, None, folds)
 
 
+def leave_one_group_out_subsampled(table: FeatureTable | Samples, group_column: str, train_size: int,
+                                   n_repeats: int, seed: int, *, name: str | None = None) -> Split:
+    """For each value of ``group_column`` and each of ``n_repeats`` seeded draws: that group is the test set and
+    ``train_size`` rows drawn from the other groups train (all of them when they are fewer). Folds are named
+    ``<group_column>=<value>-r<repeat>``."""
+    if train_size < 1 or n_repeats < 1:
+        raise ValueError(f"train_size and n_repeats must be positive, got {train_size} and {n_repeats}")
+    samples = Samples.of(table)
+    groups = samples.column(group_column)
+    values = np.unique(groups)
+    if len(values) < 2:
+        raise ValueError(f"leave-one-group-out needs at least 2 values of {group_column!r}")
+    folds = []
+    for value, group_seed in zip(values, _child_seeds(seed, len(values)), strict=True):
+        test, others = np.flatnonzero(groups == value), np.flatnonzero(groups != value)
+        rng = np.random.default_rng(group_seed)
+        folds += [_fold(f"{group_column}={value}-r{repeat:02d}", samples.sample_ids,
+                        rng.permutation(others)[:train_size], test) for repeat in range(n_repeats)]
+    params = {"group_column": group_column, "train_size": train_size, "n_repeats": n_repeats}
+    return _split(samples, name or f"leave-one-{group_column}-out", "leave_one_group_out_subsampled", params, seed,
+                  folds)
+
+
 def repeated_kfold(
     table: FeatureTable | Samples,
     n_splits: int,
@@ -245,6 +268,26 @@ def repeated_kfold(
     params = {"n_splits": n_splits, "n_repeats": n_repeats, "group_column": group_column,
               "stratify_column": stratify_column}
     return _split(samples, name or f"kfold{n_splits}x{n_repeats}", "repeated_kfold", params, seed, folds)
+
+
+def repeated_permutation_kfold(table: FeatureTable | Samples, n_splits: int, n_repeats: int, seed: int, *,
+                               name: str | None = None) -> Split:
+    """k-fold cross-validation as Ridge's ``KFoldCVEvaluator`` draws it: each repeat a new seeded random
+    permutation cut into ``n_splits`` contiguous folds of ⌊n/k⌋ rows, the last fold taking the remainder
+    (``repeated_kfold`` spreads the remainder over the first folds). Folds are named ``r<repeat>-k<fold>``."""
+    samples = Samples.of(table)
+    ids = samples.sample_ids
+    size = len(ids) // n_splits
+    if n_splits < 2 or size < 1:
+        raise ValueError(f"{n_splits}-fold cross-validation needs n_splits ≥ 2 and at least {n_splits} rows")
+    folds = []
+    for repeat, repeat_seed in enumerate(_child_seeds(seed, n_repeats)):
+        order = np.random.default_rng(repeat_seed).permutation(len(ids))
+        for k in range(n_splits):
+            test = order[k * size: (k + 1) * size if k < n_splits - 1 else len(ids)]
+            folds.append(_fold(f"r{repeat:02d}-k{k:02d}", ids, np.setdiff1d(order, test), test))
+    return _split(samples, name or f"kfold{n_splits}x{n_repeats}", "repeated_permutation_kfold",
+                  {"n_splits": n_splits, "n_repeats": n_repeats}, seed, folds)
 
 
 def random_train_sizes(

@@ -76,6 +76,13 @@ class TrialTask:
         }
 
 
+def session_id(protocol: str, seed: int) -> str:
+    """The session's name inside its trials (``/afford/trial`` and the MCAP metadata), and so the first part
+    of every sample_id: ``<protocol>-s<seed>``. It derives from the protocol and seed only, never from the
+    output folder, so the same seed gives the same bytes and the same sample_ids wherever it is recorded."""
+    return f"{protocol}-s{seed}"
+
+
 def trial_seed(session_seed: int, index: int) -> int:
     """A 64-bit seed for trial ``index`` of a session seeded ``session_seed``."""
     return int(np.random.SeedSequence([session_seed, index]).generate_state(1, np.uint64)[0])
@@ -136,7 +143,7 @@ def run_session(out: Path, protocol: str, config: Mapping[str, Any], trials: int
         for index in range(trials):
             if index not in done:
                 part_path(out / trial_file(index)).unlink(missing_ok=True)
-        tasks = [TrialTask(protocol, config, out.name, seed, index, str(out / trial_file(index)),
+        tasks = [TrialTask(protocol, config, session_id(protocol, seed), seed, index, str(out / trial_file(index)),
                            state["provenance"]) for index in range(trials) if index not in done]
         try:
             failures = _record(out, state, done, tasks, protocol, trials, workers, executor, address, pool)

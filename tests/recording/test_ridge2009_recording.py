@@ -178,8 +178,8 @@ def test_rerunning_a_finished_session_records_nothing(session: Path) -> None:
     assert {p.name: p.stat().st_mtime_ns for p in session.glob("trial-*.mcap")} == before
 
 
-def test_the_same_seed_gives_the_same_bytes_in_another_process(session: Path, tmp_path: Path) -> None:
-    twin = ridge2009.record_session(tmp_path / session.name, workers=2, **OPTIONS)  # the name is in the events
+def test_the_same_seed_gives_the_same_bytes_in_another_process_and_folder(session: Path, tmp_path: Path) -> None:
+    twin = ridge2009.record_session(tmp_path / "another-name", workers=2, **OPTIONS)  # no folder name in the bytes
     for name in ("trial-00000.mcap", "trial-00001.mcap"):
         assert raw_messages(twin / name) == raw_messages(session / name), name
 

@@ -95,15 +95,32 @@ def fit_line(trajectory: np.ndarray) -> Line:
     return Line(point=centre, direction=direction)
 
 
-def contact_point(line: Line, cloud: np.ndarray, radius_m: float, quantile: float = 0.05) -> np.ndarray:
-    """Where ``line`` enters ``cloud`` (N×3): the line's point at the first cloud position along it, taken
-    over the cloud points within ``radius_m`` of the line (the ``quantile`` of their line positions, so that
-    single noisy range points in front of the surface do not decide it)."""
-    near = cloud[line.distances(cloud) <= radius_m]
+def contact_point(line: Line, cloud: np.ndarray, radius_m: float, band_m: float = 0.005,
+                  rounds: int = 10) -> np.ndarray:
+    """Where ``line`` enters ``cloud`` (N×3): the crossing of the line with the front-most surface of the
+    cloud points within ``radius_m`` of it. That surface is a plane fitted to the points' line positions over
+    the two directions across the line, refitted without the points more than ``band_m`` behind it (a face
+    the tube also grazes farther on, like an object's top) until none is; exact for a face the push meets
+    obliquely, which the front-most point would miss by the tube's radius times the face's slope."""
+    distances = line.distances(cloud)
+    near = cloud[distances <= radius_m]
     if len(near) == 0:
-        gap = float(line.distances(cloud).min()) if len(cloud) else float("inf")
+        gap = float(distances.min()) if len(cloud) else float("inf")
         raise GeometryError(f"the push line misses the object cloud (its nearest point is {gap * 100:.1f} cm away)")
-    return line.point + float(np.quantile(line.positions(near), quantile)) * line.direction
+    positions = line.positions(near)
+    across = np.linalg.svd(line.direction[None], full_matrices=True)[2][1:]  # two unit vectors ⟂ the line
+    design = np.column_stack([np.ones(len(near)), (near - line.point) @ across.T])
+    kept = np.ones(len(near), dtype=bool)
+    for _ in range(rounds):
+        if kept.sum() < 3 or np.linalg.matrix_rank(design[kept, 1:] - design[kept, 1:].mean(axis=0)) < 2:
+            return line.point + float(positions[kept].min()) * line.direction  # too few to fit: the first point
+        coefficients = np.linalg.lstsq(design[kept], positions[kept], rcond=None)[0]
+        front = positions - design @ coefficients <= band_m
+        if np.array_equal(front, kept):
+            break
+        kept = front
+    crossing = float(np.clip(coefficients[0], positions[kept].min(), positions[kept].max()))
+    return line.point + crossing * line.direction
 
 
 @dataclass(frozen=True)

@@ -7,10 +7,21 @@ and given the recorder's noise in kind: range noise growing with range², 1 mm t
 
 from __future__ import annotations
 
+import json
+import shutil
+from pathlib import Path
+
 import numpy as np
 import open3d as o3d
 import pytest
 
+from afford_data.cli import main
+from afford_data.reader import open_bag
+from afford_data.schemas import RIDGE2013
+from afford_data.tables import read_table
+from converters import ridge2013
+from converters.perception.geometry import TransformTree, quaternion_matrix, rigid
+from converters.pipeline import trial_windows
 from converters.ridge2013_calibration import MarkerParams, marker_centre
 from converters.ridge2013_geometry import (
     CELLS,
@@ -194,3 +205,170 @@ def test_a_push_line_that_misses_the_object_says_by_how_much() -> None:
 def test_fit_line_follows_the_motion() -> None:
     path = np.outer(np.linspace(1, 0, 20), [0.0, 0.0, 1.0])
     assert fit_line(path).direction @ [0, 0, 1.0] == pytest.approx(-1.0)
+
+
+def test_the_contact_on_a_face_met_obliquely_is_where_the_line_crosses_it() -> None:
+    """A face at 70° to the push, and the top face the tube grazes farther on: the crossing, not the
+    front-most point within the tube (which is 15 mm × tan 70° ≈ 4 cm short) nor a point of the top."""
+    rng = np.random.default_rng(6)
+    slope = np.tan(np.radians(70.0))
+    across, up = rng.uniform(-0.03, 0.03, 4000), rng.uniform(-0.04, 0.008, 4000)
+    face = np.column_stack([across, 0.05 + slope * across, up])  # t = y along the push (0, 1, 0)
+    top = np.column_stack([rng.uniform(-0.03, 0.03, 2000), rng.uniform(0.0, 0.2, 2000), np.full(2000, 0.008)])
+    cloud = np.concatenate([face, top[top[:, 1] > 0.05 + slope * top[:, 0]]])
+    cloud += rng.normal(0, 0.001, cloud.shape)
+    line = fit_line(np.column_stack([np.zeros(20), np.linspace(-0.1, 0.1, 20), np.zeros(20)]))
+    assert np.linalg.norm(contact_point(line, cloud, radius_m=0.015) - [0.0, 0.05, 0.0]) < 0.003
+
+
+# --- a recorded quick session, end to end -----------------------------------------------------------------
+#
+# Bounds from the recorder's noise model (recorder/assets/variability/ridge2013.yaml): depth σ = 0.0016·z²
+# (≈ 1 mm at the 0.8 m of the workspace) in disparity steps of 1/8 px (≈ 2 mm), holes at depth edges; the
+# tracker 1.5 mm per axis per sample (30 samples a control point); the hand's sway 3 mm across and 1.5 mm
+# up (σ, clipped at 1 and 0.5 cm) about the planned line whose contact and direction are the truth.
+
+CALIBRATION_RMS_M = 0.002  # the marker centre: ≈ 0.3 mm of averaged noise plus up to a disparity step of bias
+CALIBRATION_ROTATION_DEG, CALIBRATION_TRANSLATION_M = 0.5, 0.003
+CONTACT_M = 0.01  # the fitted line sways a few mm off the planned one; an oblique face turns that into more along it
+TABLE_NORMAL_DEG = 0.5  # thousands of table points
+PUSH_DIRECTION_DEG = 3.0  # a sway of ≤ 1 cm over a 10–20 cm push tilts the fitted line by a few degrees at most
+MASK_IOU = 0.85  # edge holes cost a ring of pixels round a 40–60 px silhouette at 320×240
+
+
+def transform_matrix(stamped) -> np.ndarray:
+    t, q = stamped.transform.translation, stamped.transform.rotation
+    return rigid(quaternion_matrix((q.w, q.x, q.y, q.z)), (t.x, t.y, t.z))
+
+
+def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b), -1.0, 1.0))))
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One quick ridge2013 session (every object pushed once, 320×240) and its calibration."""
+    recorder = pytest.importorskip("recorder.ridge2013")
+    return recorder.record_session(tmp_path_factory.mktemp("ridge2013") / "quick", quick=True, seed=0)
+
+
+@pytest.fixture(scope="module")
+def calibrated(session: Path):
+    (calibration,) = ridge2013.calibrate_inputs([session], None).values()
+    return calibration
+
+
+@pytest.fixture(scope="module")
+def analyses(session: Path, calibrated) -> list[dict]:
+    """Per trial: the converter's analysis and the simulator's truth."""
+    results = []
+    for path in sorted(session.glob("trial-*.mcap")):
+        with open_bag(path) as bag:
+            (window,) = trial_windows(bag)
+            tree = TransformTree()
+            for _, _, message in bag.messages(["/tf_static"]):
+                tree.add_message(message)
+            camera_from_table = tree.lookup("camera_color_optical_frame", "table")
+            (_, _, contact), *_ = bag.messages(["/groundtruth/contact"])
+            parameters: dict = {}
+            for _, _, event in bag.messages(["/afford/trial"]):
+                parameters.update(json.loads(event.parameters_json))
+            results.append({
+                "name": path.name, "analysis": ridge2013.analyse_trial(bag, window, calibrated),
+                "contact": np.array([contact.point.x, contact.point.y, contact.point.z]),
+                "up": camera_from_table[:3, 2],
+                "push": camera_from_table[:3, :3] @ np.array(parameters["push"]["direction"]),
+                "masks": [mask > 0 for _, mask in bag.images("/groundtruth/mask")],
+            })
+    return results
+
+
+def test_the_calibration_recovers_the_true_tracker_to_camera_transform(session: Path, calibrated) -> None:
+    with open_bag(session / "calibration.mcap") as bag:
+        (_, _, stamped), *_ = bag.messages(["/groundtruth/tracker_to_camera"])
+    truth = transform_matrix(stamped)
+    rotation_error = np.degrees(np.arccos(np.clip((np.trace(truth[:3, :3].T @ calibrated.transform[:3, :3]) - 1) / 2,
+                                                  -1.0, 1.0)))
+    assert not calibrated.skipped and len(calibrated.residuals) >= 8
+    assert calibrated.rms_m < CALIBRATION_RMS_M
+    assert rotation_error < CALIBRATION_ROTATION_DEG
+    assert np.linalg.norm(truth[:3, 3] - calibrated.transform[:3, 3]) < CALIBRATION_TRANSLATION_M
+
+
+def test_contact_points_lie_near_the_true_contact(analyses) -> None:
+    errors = {trial["name"]: float(np.linalg.norm(trial["analysis"].contact - trial["contact"])) for trial in analyses}
+    assert max(errors.values()) < CONTACT_M, errors
+
+
+def test_the_action_frame_axes_follow_the_table_and_the_planned_push(analyses) -> None:
+    for trial in analyses:
+        axes = trial["analysis"].frame.axes
+        assert angle_deg(axes[:, 2], trial["up"]) < TABLE_NORMAL_DEG, trial["name"]
+        assert angle_deg(axes[:, 1], trial["push"]) < PUSH_DIRECTION_DEG, trial["name"]
+        assert angle_deg(axes[:, 0], np.cross(trial["up"], trial["push"])) < PUSH_DIRECTION_DEG, trial["name"]
+
+
+def test_the_object_clouds_cover_the_true_masks(analyses) -> None:
+    for trial in analyses:
+        for cloud, truth in zip((trial["analysis"].before, trial["analysis"].after), trial["masks"], strict=True):
+            mask = cloud.mask()
+            assert (mask & truth).sum() / (mask | truth).sum() > MASK_IOU, trial["name"]
+
+
+def test_a_session_converts_into_a_table_that_passes_doctor(session: Path, tmp_path: Path) -> None:
+    out = tmp_path / "t.parquet"
+    assert main(["convert", str(session), "--protocol", "ridge2013", "--out", str(out)]) == 0
+    assert main(["doctor", str(out)]) == 0
+    table = read_table(out)
+    rows = table.table.to_pylist()
+    assert len(rows) == len(list(session.glob("trial-*.mcap")))  # the calibration is no trial
+    assert {row["affordance"] for row in rows} <= {"left_rotation", "right_rotation", "forward_translation",
+                                                   "forward_topple"}
+    assert all(np.isfinite(row[column]) for row in rows for view in RIDGE2013.views
+               for column in RIDGE2013.view_columns(view))
+    (recorded,) = table.schema_meta["provenance"]["converter"]["params"]["calibrations"]
+    assert recorded["source"] == f"{session.name}/calibration.mcap" and recorded["residual_rms_m"] < CALIBRATION_RMS_M
+
+
+def test_trials_without_their_calibration_are_one_error_line(session: Path, tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture) -> None:
+    lonely = tmp_path / "lonely"
+    lonely.mkdir()
+    shutil.copy(session / "trial-00000.mcap", lonely)
+    out = tmp_path / "t.parquet"
+    assert main(["convert", str(lonely), "--protocol", "ridge2013", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"afford: error: {lonely}: no calibration bag (calibration.mcap or ")
+    assert not out.exists()
+
+
+def test_a_trial_missing_a_topic_is_one_error_line_naming_it(session: Path, tmp_path: Path, copy_bag,
+                                                             capsys: pytest.CaptureFixture) -> None:
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    shutil.copy(session / "calibration.mcap", broken)
+    copy_bag([session / "trial-00000.mcap"], broken / "trial-00000.mcap", drop=("/tracker/pose",))
+    out = tmp_path / "t.parquet"
+    assert main(["convert", str(broken), "--protocol", "ridge2013", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("afford: error: no trial converted (1 failed); "
+                                               "broken/trial-00000.mcap: missing required topic /tracker/pose")
+    assert not out.exists()
+
+
+def test_a_robot_bag_with_other_topic_names_converts_through_a_topic_map(session: Path, tmp_path: Path, copy_bag,
+                                                                          analyses) -> None:
+    names = {"/afford/trial": "/trial_events", "/camera/depth/image_raw": "/kinect/depth_registered/image_raw",
+             "/camera/color/image_raw": "/kinect/rgb/image_raw", "/camera/color/camera_info": "/kinect/rgb/camera_info",
+             "/tracker/pose": "/patriot/sensor1/pose"}
+    robot = tmp_path / "robot"
+    robot.mkdir()
+    for name in ("calibration.mcap", "trial-00000.mcap"):
+        copy_bag([session / name], robot / name, rename=names, drop=tuple(ridge2013.GROUNDTRUTH_TOPICS))
+    topic_map = tmp_path / "map.yaml"
+    topic_map.write_text("version: 1\ntopics:\n" + "".join(f"  {raw}: {ours}\n" for ours, raw in names.items()))
+    out = tmp_path / "robot.parquet"
+    assert ridge2013.convert([robot], out, topic_map=topic_map).ok
+    (row,) = read_table(out).table.to_pylist()
+    columns = [column for view in RIDGE2013.views for column in RIDGE2013.view_columns(view)]
+    assert {c: row[c] for c in columns} == {c: analyses[0]["analysis"].row[c] for c in columns}  # depth is lossless

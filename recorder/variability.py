@@ -144,6 +144,13 @@ class TrackerSpec:
     source: str
 
 
+KINECT_V1 = StructuredLightSpec(
+    axial_k=0.0016, focal_px=580.0, baseline_m=0.075, subpixel_px=0.125, min_range_m=0.5, max_range_m=5.0,
+    source="Khoshelham & Elberink 2012, Accuracy and resolution of Kinect depth data, Sensors 12:1437-1454: "
+           "random depth error growing with the square of range to about 4 cm at 5 m (1.6 mm at 1 m); "
+           "disparity in 1/8 pixel steps, focal length 580 px, baseline 7.5 cm")
+"""The Kinect v1's range camera at its published accuracy (rigs may set the edge and dark-surface holes)."""
+
 POLHEMUS_PATRIOT = TrackerSpec(position_m=0.0015, orientation_deg=0.4,
                                 source="Polhemus Patriot datasheet: static accuracy 0.06 in (1.5 mm) RMS "
                                        "position, 0.40 deg RMS orientation")

@@ -39,7 +39,7 @@ values:
      source: "Katana 6M datasheet: repeatability +-0.1 mm; the push line's error is the arm-to-workspace
        calibration ('swift arm/workspace calibration from within Matlab', paper sec. 3.1); assumed 4 mm"}
   push.height_dz_m:
-    {nominal: 0.0, distribution: normal, sigma: 0.002, low: -0.003, high: 0.006, unit: m,
+    {nominal: 0.0, distribution: normal, sigma: 0.002, low: -0.004, high: 0.006, unit: m,
      source: "assumed: the same calibration, vertically (fingertips 8 mm above the table, +-2 mm)"}
   push.speed_scale:
     {nominal: 1.0, distribution: normal, sigma: 0.03, low: 0.9, high: 1.1, unit: "",

@@ -252,7 +252,7 @@ class _OnlineLVQ(ClassifierMixin, BaseEstimator):
 
     def _initialise(self, X: np.ndarray, classes: np.ndarray, rng: np.random.RandomState) -> None:
         if len(classes) < 2:
-            raise ValueError(f"{type(self).__name__} needs at least two classes, got {len(classes)}")
+            raise ValueError(f"{type(self).__name__} needs at least two classes; got {len(classes)} class")
         if self.n_prototypes < len(classes):
             raise ValueError(f"n_prototypes={self.n_prototypes} is fewer than the {len(classes)} classes")
         self.classes_ = classes

@@ -73,7 +73,9 @@ class Params:
     scene: SceneParams = field(default_factory=SceneParams)
     marker: calibration.MarkerParams = field(default_factory=calibration.MarkerParams)
     contact_radius_m: float = 0.015
-    """Object points this close to the push line are where it may enter the cloud."""
+    """Object points this close to the push line are where it may enter the cloud..."""
+    contact_band_m: float = 0.005
+    """... unless more than this behind the surface fitted to the front-most of them."""
     min_tracker_samples: int = 5
 
     def as_dict(self) -> dict[str, Any]:
@@ -195,7 +197,7 @@ def analyse_trial(bag: Bag, window: pipeline.TrialWindow, calibrated: calibratio
     trajectory = apply(calibrated.transform, np.array(trial.tracker))
     try:
         line = fit_line(trajectory)
-        contact = contact_point(line, before.points, params.contact_radius_m)
+        contact = contact_point(line, before.points, params.contact_radius_m, params.contact_band_m)
         frame = action_frame(contact, line.direction, before.plane.normal)
         viewpoint = frame.coordinates(np.zeros((1, 3)))[0]
         features = {view: cell_features(frame.coordinates(cloud.points), viewpoint)

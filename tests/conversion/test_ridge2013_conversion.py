@@ -339,7 +339,19 @@ def test_trials_without_their_calibration_are_one_error_line(session: Path, tmp_
     assert main(["convert", str(lonely), "--protocol", "ridge2013", "--out", str(out)]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith(f"afford: error: {lonely}: no calibration bag (calibration.mcap or ")
-    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lonely"]  # nothing written
+
+
+def test_a_calibration_lacking_the_colour_images_is_one_error_line(session: Path, tmp_path: Path, copy_bag,
+                                                                   capsys: pytest.CaptureFixture) -> None:
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    shutil.copy(session / "trial-00000.mcap", broken)
+    copy_bag([session / "calibration.mcap"], broken / "calibration.mcap", drop=("/camera/color/image_raw",))
+    assert main(["convert", str(broken), "--protocol", "ridge2013", "--out", str(tmp_path / "t.parquet")]) == 2
+    assert capsys.readouterr().err == ("afford: error: calibration broken/calibration.mcap: missing topic "
+                                       "/camera/color/image_raw\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken"]
 
 
 def test_a_trial_missing_a_topic_is_one_error_line_naming_it(session: Path, tmp_path: Path, copy_bag,
@@ -353,7 +365,7 @@ def test_a_trial_missing_a_topic_is_one_error_line_naming_it(session: Path, tmp_
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith("afford: error: no trial converted (1 failed); "
                                                "broken/trial-00000.mcap: missing required topic /tracker/pose")
-    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken"]  # nothing written
 
 
 def test_a_robot_bag_with_other_topic_names_converts_through_a_topic_map(session: Path, tmp_path: Path, copy_bag,

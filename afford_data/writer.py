@@ -2,9 +2,9 @@
 
 Schemas are ``ros2msg`` text from the message contract, messages are CDR, every channel carries the
 ``offered_qos_profiles`` YAML that rosbag2 writes (``/tf_static`` latched), chunks are compressed with
-zstd, lz4 or nothing and carry CRCs. The file is written as ``<path>.part`` and renamed to ``<path>`` on a
-clean close; the open chunk is handed to the OS at least every second of log time (and fsynced right
-after, off the recording thread), so a crash loses at most that second and
+zstd (level :data:`ZSTD_LEVEL`), lz4 or nothing and carry CRCs. The file is written as ``<path>.part`` and
+renamed to ``<path>`` on a clean close; the open chunk is handed to the OS at least every second of log
+time (and fsynced right after, off the recording thread), so a crash loses at most that second and
 :func:`afford_data.recover.recover` salvages the rest.
 """
 
@@ -21,6 +21,8 @@ from pathlib import Path
 from types import FrameType, TracebackType
 from typing import Any, Literal, Self
 
+import mcap.writer
+import zstandard
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from afford_data import __version__, messages
@@ -38,6 +40,22 @@ DEFAULT_CHUNK_SIZE = 1024 * 1024  # mcap's default; holds one 640×480 RGB-D pai
 FLUSH_INTERVAL_NS = 1_000_000_000
 LATCHED_TOPICS = frozenset({"/tf_static"})
 _DATA_END_CRC_OFFSET = 9  # opcode and record length precede the data end record's CRC
+ZSTD_LEVEL = 1
+"""zstd level of every chunk: on the recorders' 640×480 video chunks level 1 costs a quarter of the CPU of
+zstd's default level 3 for about a fifth more bytes (bench/bench_record.py), and compressing is most of what
+recording adds to rendering on a machine whose cores lavapipe already keeps busy."""
+
+
+class _ChunkZstd:
+    """What mcap's writer sees as the ``zstandard`` module: it compresses each chunk with
+    ``zstandard.compress(data)`` (zstd's default level) and, unlike mcap's Go writer, takes no level."""
+
+    @staticmethod
+    def compress(data: bytes) -> bytes:
+        return zstandard.compress(data, level=ZSTD_LEVEL)
+
+
+mcap.writer.zstandard = _ChunkZstd  # type: ignore[attr-defined]
 _OPEN: weakref.WeakSet[RecordingWriter] = weakref.WeakSet()
 """The writers of this process not yet finished, for :func:`finish_on_signals` without a writer."""
 

@@ -6,7 +6,9 @@ bench/results/record.json).
   (``update_render`` + ``take_picture``) and the readback of the same pictures at the same points (a video
   frame's just before the next capture, as the recorder reads it), nothing else. One process,
   after a warm-up; the pair is alternated (recorded, bare, bare, recorded, ...) and the faster run of each
-  kind counted (a drift in the machine's speed hits both alike). Target ≤ 1.10 in every preset.
+  kind counted (a drift in the machine's speed hits both alike). Target ≤ 1.10 in every preset. The CPU
+  seconds of the process (all its threads, lavapipe's included) are taken beside the wall-clock seconds:
+  on a machine shared with other work their ratio is the steadier figure.
 * frames/s: ``afford record ridge2009`` of a book and a can push at 640×480 with the full sensor set (stereo
   intensity and noisy depth, colour video, masks, ground-truth depth, joint states), timed from process
   start to exit: video frames per second. Against ManiSkill3 ``PushCube-v1`` + ``RecordEpisode`` (640×480
@@ -18,6 +20,9 @@ bench/results/record.json).
   order 2, 1, 1, 2, the faster of each count counted; each run includes starting its workers.
 * session: one push of each of the eight objects with 2 workers, seconds and bytes; ×20 is a default
   160-trial session (extrapolated: the default session pushes each object 20 times).
+* floor: per preset (``--quick``: the default one), the bare loop of one push of each of the eight objects in
+  one process, and the same pushes with physics alone (no cameras): ×20 is what the default session's steps
+  and renders cost before anything is recorded, so whether its 12-minute target is reachable here at all.
 * accuracy: per preset (and paper with ``--image-codec jpeg``) a quick session converted by the ridge2009
   converter and compared with the simulator's truth: segmentation IoU against ``/groundtruth/stereo/mask``
   and the tracker's median centre error against the video masks' centroids (the measurement of
@@ -43,13 +48,14 @@ from typing import Any
 import numpy as np
 
 from recorder import ridge2009
-from recorder.scene import RENDER_PRESETS
+from recorder.scene import DEFAULT_RENDER, RENDER_PRESETS
 from recorder.sensors import Camera
 from recorder.session import TrialTask
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).parent / "results" / "record.json"
-TARGETS = {"overhead": 1.10, "fps_fast": 2.5, "fps_paper": 1.5}
+SESSION_TARGET_S = 12 * 60
+TARGETS = {"overhead": 1.10, "fps_fast": 2.5, "fps_paper": 1.5, "session_s": SESSION_TARGET_S}
 MANISKILL_REFERENCE_FPS = 9.5
 """Issue 12's measurement of ManiSkill3 3.0.1 on this machine: 9.0–9.85 frames/s."""
 FPS_OBJECTS = "book,pepsi_can"
@@ -78,6 +84,16 @@ print(json.dumps({"frames": steps, "seconds": seconds, "fps": steps / seconds}))
 
 
 # --- overhead ------------------------------------------------------------------------------------------
+
+
+class PhysicsOnly:
+    """An observer of a push built without cameras: the physics steps and the arm's motion, nothing else."""
+
+    def event(self, push: ridge2009.Push, phase: str) -> None:
+        pass
+
+    def stepped(self, push: ridge2009.Push) -> None:
+        pass
 
 
 class BareLoop:
@@ -127,39 +143,70 @@ def _read_pictures(camera: Camera, *, depth: bool) -> None:
         camera._component.get_picture(name)  # the bare SAPIEN readback, nothing on top
 
 
+def _timed(run: Any) -> tuple[float, float]:
+    """Wall-clock and CPU seconds (this process, all threads) of ``run()``."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    run()
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
 def overhead(preset: str, pairs: int, folder: Path) -> dict[str, Any]:
-    """Seconds of the recorded trial and of the bare loop (best of ``pairs`` alternated runs each)."""
+    """Seconds of the recorded trial and of the bare loop (best of ``pairs`` alternated runs each), wall-clock
+    and CPU."""
     config = ridge2009.make_config(objects="book", pushes=1, render=preset)
     task = TrialTask(ridge2009.PROTOCOL, config.to_json(), "bench", 0, 0, str(folder / f"{preset}.mcap"), {})
 
-    def recorded() -> float:
-        start = time.perf_counter()
+    def recorded() -> None:
         summary = ridge2009.record_trial(task)
-        seconds = time.perf_counter() - start
         os.unlink(task.path)
         times["frames"] = summary["video_frames"]
-        return seconds
 
-    def bare() -> float:
-        start = time.perf_counter()
+    def bare() -> None:
         push = ridge2009.Push(config, "book", task.seed)
         loop = BareLoop(push)
         push.run(loop)
         times["bare_frames"] = loop.frames
-        return time.perf_counter() - start
 
     times: dict[str, Any] = {}
-    bare()  # warm-up: the shaders compile on a process's first pictures
-    runs: dict[str, list[float]] = {"recorded": [], "bare": []}
+    bare()  # warm-up: the shaders compile on a process's first pictures,
+    recorded()  # the message types' serialisers on its first recording
+    runs: dict[str, list[tuple[float, float]]] = {"recorded": [], "bare": []}
     for pair in range(pairs):
         order = (recorded, bare) if pair % 2 == 0 else (bare, recorded)
         for run in order:
-            runs["recorded" if run is recorded else "bare"].append(run())
+            runs["recorded" if run is recorded else "bare"].append(_timed(run))
     assert times["frames"] == times["bare_frames"], times
-    best = {kind: min(values) for kind, values in runs.items()}
-    return {"preset": preset, "frames": times["frames"], "recorded_s": round(best["recorded"], 3),
-            "bare_s": round(best["bare"], 3), "runs": {k: [round(v, 3) for v in vs] for k, vs in runs.items()},
-            "ratio": round(best["recorded"] / best["bare"], 4)}
+    wall = {kind: min(w for w, _ in values) for kind, values in runs.items()}
+    cpu = {kind: min(c for _, c in values) for kind, values in runs.items()}
+    return {"preset": preset, "frames": times["frames"], "recorded_s": round(wall["recorded"], 3),
+            "bare_s": round(wall["bare"], 3), "recorded_cpu_s": round(cpu["recorded"], 3),
+            "bare_cpu_s": round(cpu["bare"], 3),
+            "runs": {k: [[round(w, 3), round(c, 3)] for w, c in vs] for k, vs in runs.items()},
+            "ratio": round(wall["recorded"] / wall["bare"], 4), "cpu_ratio": round(cpu["recorded"] / cpu["bare"], 4)}
+
+
+def floor(preset: str) -> dict[str, Any]:
+    """The bare loop and physics alone for one push of each object (the default session's trial mix), and
+    what 20 of each cost: the default session before anything is recorded, in one process."""
+    config = ridge2009.make_config(pushes=1, render=preset)
+    frames = renders = 0
+    bare_s = physics_s = 0.0
+    for index in range(config.trials):
+        object_id, _ = config.trial(index)
+        push = ridge2009.Push(config, object_id, index)
+        loop = BareLoop(push)
+        bare_s += _timed(lambda: push.run(loop))[0]  # noqa: B023 (run at once)
+        frames += loop.frames
+        renders += loop.frames + 1  # the video and the stereo capture
+        physics = ridge2009.Push(config, object_id, index, render=False)
+        physics_s += _timed(lambda: physics.run(PhysicsOnly()))[0]  # noqa: B023 (run at once)
+    session_s = bare_s * SESSION_REPEATS
+    return {"preset": preset, "trials": config.trials, "frames": frames, "renders": renders,
+            "bare_s": round(bare_s, 2), "physics_s": round(physics_s, 2),
+            "bare_fps": round(frames / bare_s, 2), "default_session_bare_s": round(session_s, 1),
+            "default_session_physics_s": round(physics_s * SESSION_REPEATS, 1),
+            "fps_for_target": round(frames * SESSION_REPEATS / SESSION_TARGET_S, 1),
+            "extrapolated": f"{config.trials} trials × {SESSION_REPEATS}, one process"}
 
 
 # --- whole recordings in a fresh process -----------------------------------------------------------------
@@ -192,10 +239,10 @@ def maniskill(python: str, frames: int) -> dict[str, Any]:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def workers(folder: Path) -> dict[str, Any]:
+def workers(folder: Path, objects: str) -> dict[str, Any]:
     runs: dict[int, list[dict[str, Any]]] = {1: [], 2: []}
     for position, count in enumerate((2, 1, 1, 2)):
-        runs[count].append(record_cli(folder / f"workers-{count}-{position}", WORKER_OBJECTS, workers=count))
+        runs[count].append(record_cli(folder / f"workers-{count}-{position}", objects, workers=count))
     best = {count: min(result["seconds"] for result in results) for count, results in runs.items()}
     return {"trials": runs[1][0]["trials"], "one_worker_s": best[1], "two_workers_s": best[2],
             "runs": {str(count): [r["seconds"] for r in results] for count, results in runs.items()},
@@ -241,7 +288,9 @@ def accuracy(preset: str, codec: str, folder: Path, objects: str | None) -> dict
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="one pair per preset, four objects for accuracy")
+    parser.add_argument("--quick", action="store_true",
+                        help="one pair per preset, two objects for workers, the default preset's floor, four "
+                             "objects for accuracy")
     parser.add_argument("--maniskill", metavar="PYTHON", help="an interpreter with mani_skill installed")
     parser.add_argument("--baseline-tree", type=Path, metavar="DIR", help="older code to record with, for before/after")
     args = parser.parse_args()
@@ -257,18 +306,20 @@ def main() -> int:
         reference = ({"source": args.maniskill, **maniskill(args.maniskill, results["fps"]["paper"]["frames"])}
                      if args.maniskill else {"source": "issue 12's measurement", "fps": MANISKILL_REFERENCE_FPS})
         results["maniskill"] = reference
-        results["workers"] = workers(folder)
+        results["workers"] = workers(folder, ",".join(WORKER_OBJECTS.split(",")[:2]) if args.quick else WORKER_OBJECTS)
         session = record_cli(folder / "session", ",".join(ridge2009.AFFORDANCES), workers=2)
         results["session"] = {**session, "default_session_s": round(session["seconds"] * SESSION_REPEATS, 1),
                               "default_session_bytes": session["bytes"] * SESSION_REPEATS,
                               "extrapolated": f"{session['trials']} trials × {SESSION_REPEATS}"}
+        results["floor"] = [floor(preset) for preset in ([DEFAULT_RENDER] if args.quick else RENDER_PRESETS)]
         objects = "book,cd_box,pepsi_can,tennis_ball_tube" if args.quick else None
         variants = [(preset, "raw") for preset in RENDER_PRESETS] + [("paper", "jpeg")]
         results["accuracy"] = [accuracy(preset, codec, folder, objects) for preset, codec in variants]
     results["load_average_after"] = round(os.getloadavg()[0], 2)
     for row in results["overhead"]:
         print(f"overhead   {row['preset']:5s} {row['frames']} frames: recorded {row['recorded_s']:.2f} s, "
-              f"bare loop {row['bare_s']:.2f} s; ratio {row['ratio']:.3f} (target ≤ {TARGETS['overhead']})")
+              f"bare loop {row['bare_s']:.2f} s; ratio {row['ratio']:.3f} (target ≤ {TARGETS['overhead']}); "
+              f"CPU {row['recorded_cpu_s']:.2f} s against {row['bare_cpu_s']:.2f} s, ratio {row['cpu_ratio']:.3f}")
     for name, row in results["fps"].items():
         print(f"frames/s   {name:8s} {row['frames']} frames of {row['trials']} trials in {row['seconds']:.1f} s "
               f"(process start included): {row['fps']:.1f} frames/s, {row['fps'] / reference['fps']:.2f}× ManiSkill3")
@@ -280,6 +331,12 @@ def main() -> int:
     print(f"session    {s['trials']} trials with 2 workers: {s['seconds']:.1f} s, {s['bytes'] / 1e6:.1f} MB → default "
           f"160-trial session ≈ {s['default_session_s'] / 60:.1f} min, {s['default_session_bytes'] / 1e9:.2f} GB "
           f"({s['extrapolated']})")
+    for row in results["floor"]:
+        print(f"floor      {row['preset']:5s} bare loop of {row['trials']} trials, one process: {row['bare_s']:.1f} s "
+              f"for {row['frames']} frames ({row['renders']} renders, {row['bare_fps']:.1f} frames/s), physics alone "
+              f"{row['physics_s']:.1f} s → default session ≥ {row['default_session_bare_s'] / 60:.1f} min before "
+              f"recording (physics {row['default_session_physics_s'] / 60:.1f} min; {row['extrapolated']}); "
+              f"{SESSION_TARGET_S // 60} min needs {row['fps_for_target']:.1f} frames/s")
     for row in results["accuracy"]:
         print(f"accuracy   {row['preset']:5s} {row['image_codec']:4s} {row['trials']} trials: segmentation IoU min "
               f"{row['iou_min']:.3f} mean {row['iou_mean']:.3f}; tracker median error max "
@@ -289,6 +346,7 @@ def main() -> int:
     ratios = {f"fps_{name}": results["fps"][name]["fps"] / reference["fps"] for name in RENDER_PRESETS}
     results["targets"] = TARGETS
     results["met"] = {"overhead": all(row["ratio"] <= TARGETS["overhead"] for row in results["overhead"]),
+                      "session_s": results["session"]["default_session_s"] <= SESSION_TARGET_S,
                       **{name: ratios[name] >= TARGETS[name] for name in ratios}}
     for name, ok in results["met"].items():
         print(f"{name:10s} target {TARGETS[name]}: {'met' if ok else 'MISSED'}")

@@ -39,9 +39,7 @@ def weighted_distances(prototypes: np.ndarray, x: np.ndarray, relevances: np.nda
 
 def _nearest_correct_and_wrong(distances: np.ndarray, correct: np.ndarray) -> tuple[int, int]:
     """Indices of the nearest prototype of the sample's class (J) and of any other class (K)."""
-    J = int(np.flatnonzero(correct)[distances[correct].argmin()])
-    K = int(np.flatnonzero(~correct)[distances[~correct].argmin()])
-    return J, K
+    return int(np.where(correct, distances, np.inf).argmin()), int(np.where(correct, np.inf, distances).argmin())
 
 
 def glvq_step(prototypes: np.ndarray, prototype_labels: np.ndarray, relevances: np.ndarray, x: np.ndarray,
@@ -104,7 +102,7 @@ def srng_step(prototypes: np.ndarray, prototype_labels: np.ndarray, relevances: 
     """
     distances = weighted_distances(prototypes, x, relevances)
     correct = prototype_labels == label
-    K = int(np.flatnonzero(~correct)[distances[~correct].argmin()])
+    K = int(np.where(correct, np.inf, distances).argmin())
     d_K = distances[K]
     ranked = np.flatnonzero(correct)[np.argsort(distances[correct], kind="stable")]
     h = np.exp(-np.arange(len(ranked)) / gamma)
@@ -486,11 +484,12 @@ class SSLVQ(BaseEstimator):
         self._squared_lattice = distances**2
         self.activation_radius_ = (max(self.n_rows, self.n_cols) / 4 if self.activation_radius is None
                                    else float(self.activation_radius))
+        self._activation_rows = neighbourhood_weights("gaussian", self._squared_lattice, self.activation_radius_)
         self.hebbian_ = np.zeros((n_units, n_units))
         self.training_relevances_ = np.full(X.shape[1], 1.0 / X.shape[1])
         self.output_relevances_ = np.full(Y.shape[1], 1.0 / Y.shape[1])
         self.n_steps_ = n_steps
-        self.phase_one_steps_ = math.ceil(self.phase_shift * n_steps)  # t < pT + 1
+        self.phase_one_steps_ = math.ceil(round(self.phase_shift * n_steps, 9))  # t < pT + 1 (0.1 · 1220 is 122)
         self.t_ = 0
         self.lvq_updates_ = 0
         self._auxiliary_stat = RunningStat()
@@ -522,7 +521,8 @@ class SSLVQ(BaseEstimator):
         codebook += (self._alpha(step, length) * h)[:, None] * (x - codebook)
 
     def _activations(self, bmu: int) -> np.ndarray:
-        return neighbourhood_weights("gaussian", self._squared_lattice[bmu], self.activation_radius_)
+        """a_k = exp(−U(k, bmu)²/(2σ_a²)), a row of the table computed once per run."""
+        return self._activation_rows[bmu]
 
     def _train(self, X: np.ndarray, Y: np.ndarray) -> None:
         T, L1 = self.n_steps_, self.phase_one_steps_

@@ -60,7 +60,7 @@ del PAPER["class_discovery_1ep_full"]  # that is ``class_discovery``, the number
 PAPER_TOP_FEATURES = ["object_whole_cx", "object_left_cx", "object_right_cx", "object_front_cx", "object_top_cx"]
 FIGURES = {("full", 1): "fig6", ("full", 10): "fig7", ("reduced", 1): "fig8", ("reduced", 10): "fig9"}
 FULL = {"runs": None, "n_evaluations": 20, "log2_C": tuple(range(-1, 4)), "log2_gamma": tuple(range(-4, 2))}
-QUICK = {"runs": 2, "n_evaluations": 4, "log2_C": (-1, 1, 3), "log2_gamma": (-4, -1, 1)}
+QUICK = {"runs": 1, "n_evaluations": 3, "log2_C": (-1, 3), "log2_gamma": (-4, 1)}
 
 
 def feature_columns(view: str, feature_set: str = "full") -> list[str]:
@@ -203,8 +203,8 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
 
     With ``dataset`` (a published ``datasets/ridge2013/<version>/``) its ``features.parquet`` (or ``table``)
     is evaluated on ``splits/kfold10x10.json``, refused when the table changed; with only ``table`` the split
-    is generated (:func:`published_splits`). ``quick`` runs the first two folds with four evaluation points and a
-    coarser SVM grid. ``workers`` processes share the runs (results do not depend on it); ``phase_shift`` is
+    is generated (:func:`published_splits`). ``quick`` runs the first fold with three evaluation points and a 2 × 2
+    SVM grid. ``workers`` processes share the runs (results do not depend on it); ``phase_shift`` is
     the fraction of training before SSLVQ starts (0.5: the authors' code); ``class_discovery`` ``xmeans``
     (paper) or ``vote`` (code). Writes ``results.json`` (same inputs and seed → same bytes), ``results.md``
     and ``figures/*.png`` under ``out``; returns the results.
@@ -215,21 +215,12 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
         raise ValueError(f"class_discovery must be 'xmeans' or 'vote', got {class_discovery!r}")
     budget = QUICK if quick else FULL
     feature_table, split, split_source = _load(dataset, table)
-    class_names, codes = np.unique(feature_table.column(LABEL_COLUMN).astype(str), return_inverse=True)
     folds = split.folds[: budget["runs"]] if budget["runs"] else split.folds
-    seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(len(folds))]
-    views = {name: {view: MinMaxScaler().fit_transform(np.column_stack(
-        [feature_table.column(column).astype(np.float64) for column in feature_columns(view, name)]))
-        for view in VIEWS} for name in FEATURE_SETS}  # range over all data (spec §4.1)
-    tasks = [{"X": views[name]["object"], "Y": views[name]["effect"], "y": codes,
-              "train": feature_table.rows(fold.train), "test": feature_table.rows(fold.test), "seed": fold_seed,
-              "epochs": EPOCHS, "n_evaluations": budget["n_evaluations"], "phase_shift": phase_shift,
-              "class_discovery": class_discovery, "log2_C": budget["log2_C"], "log2_gamma": budget["log2_gamma"],
-              "feature_set": name, "fold": fold.name}
-             for fold, fold_seed in zip(folds, seeds, strict=True) for name in FEATURE_SETS]
+    tasks = make_tasks(feature_table, folds, seed=seed, budget=budget, phase_shift=phase_shift,
+                       class_discovery=class_discovery)
     runs = evaluate(tasks, workers=workers)
 
-    results = _summarise(tasks, runs, class_names)
+    results = _summarise(tasks, runs, np.unique(feature_table.column(LABEL_COLUMN).astype(str)))
     results.update({
         "protocol": PROTOCOL,
         "provenance": collect({
@@ -265,6 +256,23 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     figures = _figures(out / "figures", results)
     write_atomic(out / "results.md", _report(results, figures).encode())
     return results
+
+
+def make_tasks(feature_table: Any, folds: Sequence[Any], *, seed: int, budget: dict[str, Any] = FULL,
+               phase_shift: float = PHASE_SHIFT, class_discovery: str = "xmeans") -> list[dict[str, Any]]:
+    """One :func:`run_fold` task per fold and feature set: the range-normalised views (over all rows, spec
+    §4.1), class codes, the fold's rows and its seed (numpy SeedSequence(seed).spawn(len(folds)))."""
+    codes = np.unique(feature_table.column(LABEL_COLUMN).astype(str), return_inverse=True)[1]
+    seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(len(folds))]
+    views = {name: {view: MinMaxScaler().fit_transform(np.column_stack(
+        [feature_table.column(column).astype(np.float64) for column in feature_columns(view, name)]))
+        for view in VIEWS} for name in FEATURE_SETS}
+    return [{"X": views[name]["object"], "Y": views[name]["effect"], "y": codes,
+             "train": feature_table.rows(fold.train), "test": feature_table.rows(fold.test), "seed": fold_seed,
+             "epochs": EPOCHS, "n_evaluations": budget["n_evaluations"], "phase_shift": phase_shift,
+             "class_discovery": class_discovery, "log2_C": budget["log2_C"], "log2_gamma": budget["log2_gamma"],
+             "feature_set": name, "fold": fold.name}
+            for fold, fold_seed in zip(folds, seeds, strict=True) for name in FEATURE_SETS]
 
 
 def evaluate(tasks: Sequence[dict[str, Any]], *, workers: int = 1) -> list[dict[str, Any]]:
@@ -371,7 +379,8 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
     for (name, epochs), figure in FIGURES.items():
         curve = results["curves"][name][str(epochs)]
         steps = np.asarray(curve["steps"])
-        fig = Figure(figsize=(15, 4))
+        fig = Figure(figsize=(15, 4.5))
+        fig.subplots_adjust(left=0.04, right=0.99, bottom=0.25, top=0.88, wspace=0.2)
         discovery, prediction, relevance = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1, 1, 1.6]})
         for ax, learners in ((discovery, ("class_discovery",)), (prediction, ONLINE_LEARNERS)):
             for i, learner in enumerate(learners):
@@ -397,7 +406,7 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
         relevance.legend(fontsize=7)
         fig.suptitle(f"{name} feature set, {epochs} epoch{'s' if epochs > 1 else ''} (paper Fig. {figure[3:]}); "
                      f"mean ± std over {len(results['metrics']['class_discovery']['folds'])} runs")
-        fig.savefig(directory / f"{figure}_{name}_{epochs}ep.png", dpi=100, bbox_inches="tight")
+        fig.savefig(directory / f"{figure}_{name}_{epochs}ep.png", dpi=90)
         files[(name, epochs)] = f"figures/{figure}_{name}_{epochs}ep.png"
     return {f"{name}_{epochs}": path for (name, epochs), path in files.items()}
 

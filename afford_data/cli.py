@@ -164,6 +164,9 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     doctor.add_argument("--json", action="store_true", help="machine-readable output")
     doctor.add_argument("--verbose", action="store_true",
                         help="every check of every trial (default: a session's passing checks counted per name)")
+    doctor.add_argument("--regenerate", action="store_true",
+                        help="for a published dataset: record and convert its trial 0 again from its data card's "
+                             "commands and compare every column with the published row (slow: one trial)")
     doctor.set_defaults(handler=_doctor)
 
     recover = verbs.add_parser("recover", help="salvage a truncated or corrupt recording")
@@ -282,6 +285,12 @@ def _doctor(args: argparse.Namespace) -> int:
     from afford_data import pipeline
 
     checks = pipeline.doctor(args.path)
+    if args.regenerate:
+        if pipeline.kind_of(args.path) != "dataset":
+            raise InputError(f"{args.path}: --regenerate is for a published dataset folder")
+        from afford_data.regeneration import check_regeneration
+
+        checks.append(check_regeneration(args.path))
     failed = [c for c in checks if not c.ok]
     if args.json:
         print(json.dumps({"path": str(args.path), "ok": not failed,

@@ -367,6 +367,11 @@ def _identity(directory: Path) -> tuple[str, dict[str, str]]:
             {path.stem: sha256_file(path) for path in manifests(directory)})
 
 
+def card_commands(directory: PathLike) -> list[str]:
+    """The commands that produced the published version ``directory``, as its data card lists them."""
+    return list(_card_extra(Path(directory)).get("commands", []))
+
+
 def _card_extra(directory: Path) -> dict[str, Any]:
     """The producing commands and notes of the existing data card (either layout)."""
     if (directory / CARD_FILE).is_file():

@@ -16,8 +16,9 @@ import json
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Mapping
-from contextlib import nullcontext
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager, nullcontext
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -74,6 +75,20 @@ class TrialTask:
                       "trial_index": str(self.index), "seed": str(self.seed),
                       "config": json.dumps(self.config, sort_keys=True)},
         }
+
+
+_trial_limit: ContextVar[int | None] = ContextVar("trial_limit", default=None)
+
+
+@contextmanager
+def first_trials(count: int) -> Iterator[None]:
+    """Record only the first ``count`` trials of any session started inside (the rest stay to do, as in an
+    interrupted session): how a published version's data card is checked against one regenerated trial."""
+    token = _trial_limit.set(count)
+    try:
+        yield
+    finally:
+        _trial_limit.reset(token)
 
 
 def session_id(protocol: str, seed: int) -> str:
@@ -140,13 +155,14 @@ def run_session(out: Path, protocol: str, config: Mapping[str, Any], trials: int
         done = _finished_trials(out, state, trials)
         state["trials"] = sorted(done.values(), key=lambda entry: entry["index"])
         _save(out, state)
-        for index in range(trials):
+        wanted = range(min(trials, _trial_limit.get() or trials))
+        for index in wanted:
             if index not in done:
                 part_path(out / trial_file(index)).unlink(missing_ok=True)
         tasks = [TrialTask(protocol, config, session_id(protocol, seed), seed, index, str(out / trial_file(index)),
-                           state["provenance"]) for index in range(trials) if index not in done]
+                           state["provenance"]) for index in wanted if index not in done]
         try:
-            failures = _record(out, state, done, tasks, protocol, trials, workers, executor, address, pool)
+            failures = _record(out, state, done, tasks, protocol, len(wanted), workers, executor, address, pool)
         except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers are stopped, their files finished
             _say_unfinished([task for task in tasks if task.index not in done])
             raise

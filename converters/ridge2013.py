@@ -73,7 +73,8 @@ class Params:
     scene: SceneParams = field(default_factory=SceneParams)
     marker: calibration.MarkerParams = field(default_factory=calibration.MarkerParams)
     contact_radius_m: float = 0.015
-    """Object points this close to the push line are where it may enter the cloud..."""
+    """Object points this close to the push line are where it may enter the cloud (a fingertip's radius of
+    about 8 mm around the sensor's line, and the line's uncertainty)..."""
     contact_band_m: float = 0.005
     """... unless more than this behind the surface fitted to the front-most of them."""
     min_tracker_samples: int = 5

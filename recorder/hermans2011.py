@@ -120,6 +120,8 @@ AMBIENT = (0.45, 0.45, 0.45)
 """A lab's ceiling lights fill in more than the table-top rigs' ambient (assumed)."""
 ROOM_HALF_SIZE, ROOM_HEIGHT, WALL_COLOUR = 6.0, 2.5, (0.78, 0.77, 0.74)
 """The walls stand at the floor's visual edge (recorder/scene.py: 12 m square); plain, so nothing distracts."""
+FAR_M = 15.0
+"""The camera's far plane: beyond the farthest wall (the minimal shader's 16-bit millimetres reach 32 m)."""
 START_DISTANCE = 2.3
 """The robot starts this far from the object, short of the first viewpoint's bearing."""
 
@@ -507,7 +509,7 @@ def ptz_camera(config: Config) -> CameraSpec:
     """The PTZ camera at its widest; the robot aims it (:meth:`Camera.aim`) and zooms it each step it renders."""
     width, height = config.resolution
     return CameraSpec("ptz", FRAMES["camera"], width, height, fovx_deg=FOV_LIMITS_DEG[1], eye=(0.0, 0.0, 0.0),
-                      target=(1.0, 0.0, 0.0), mode="rgb8", depth=False)
+                      target=(1.0, 0.0, 0.0), mode="rgb8", depth=False, far=FAR_M)
 
 
 def zoom_for(distance: float) -> float:

@@ -18,7 +18,7 @@ The library is a pure function of :data:`LIBRARY_SEED` and the YAML: every sessi
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from importlib import resources
 from typing import Any
@@ -212,6 +212,9 @@ def _instance(instance_id: str, category: str, shape: tuple[str, ...], kind: str
     parts, weight = GEOMETRIES[geometry](spec, rng, part_materials, list(zip(names, shades, strict=True)))
     if weight is None:
         weight = float(rng.uniform(*spec["weight"]))
+    points = np.concatenate([p.points for p in parts])
+    shift = np.array([*(points[:, :2].min(axis=0) + points[:, :2].max(axis=0)) / 2, points[:, 2].min()])
+    parts = [replace(p, points=p.points - shift) for p in parts]  # the origin under the footprint's centre
     labelled = {p.colour for p in parts if not p.trim} | {p.secondary[0] for p in parts if p.secondary}
     used = {p.material for p in parts} | set(spec.get("extra_materials", ()))
     return Instance(id=instance_id, category=category, kind=kind, shape=shape,
@@ -260,7 +263,7 @@ def _rounded_box(size: tuple[float, float, float], radius: float, centre: tuple[
 def _ball(spec: dict[str, Any], rng: np.random.Generator, materials_: dict[str, str],
           colours: list[Colour]) -> tuple[list[Part], float | None]:
     radius = float(rng.uniform(*spec["diameter"])) / 2
-    points = trimesh.creation.icosphere(subdivisions=3, radius=radius).vertices + [0.0, 0.0, radius]
+    points = trimesh.creation.icosphere(subdivisions=3, radius=radius).vertices + np.array([0.0, 0.0, radius])
     (name, rgb), *rest = colours
     secondary = (rest[0][0], rest[0][1], spec.get("pattern", "patches")) if rest else None
     return [Part("shell", points, materials_["shell"], name, rgb, sphere=radius, secondary=secondary)], None
@@ -331,8 +334,8 @@ def _bottle(spec: dict[str, Any], rng: np.random.Generator, materials_: dict[str
                _darker(rgb, 0.6), trim=True)
     parts = [body, neck_part, cap]
     if rest:
-        parts.append(Part("label", _cylinder(radius + 0.0005, 0.25 * height, 0.55 * height), materials_["body"], rest[0][0],
-                          rest[0][1], collide=False))
+        label = _cylinder(radius + 0.0005, 0.25 * height, 0.55 * height)
+        parts.append(Part("label", label, materials_["body"], rest[0][0], rest[0][1], collide=False))
     return parts, None
 
 
@@ -371,10 +374,13 @@ def _shoe(spec: dict[str, Any], rng: np.random.Generator, materials_: dict[str, 
     heel_arc = np.stack([heel_x + heel_r * np.cos(back), heel_r * np.sin(back)], axis=1)
     waist = np.array([[-0.12 * length, 0.40 * width], [-0.12 * length, -0.40 * width]])
 
-    def slab(outline: np.ndarray, z0: float, z1: float, inset: float = 0.0) -> np.ndarray:
+    def level(outline: np.ndarray, z: float, inset: float = 0.0) -> np.ndarray:
         centre = outline.mean(axis=0)
         shrunk = centre + (outline - centre) * (1 - inset)
-        return np.concatenate([np.c_[shrunk, np.full(len(shrunk), z)] for z in (z0, z1)])
+        return np.c_[shrunk, np.full(len(shrunk), z)]
+
+    def slab(outline: np.ndarray, z0: float, z1: float, inset: float = 0.0) -> np.ndarray:
+        return np.concatenate([level(outline, z0, inset), level(outline, z1, inset)])
 
     front_outline = np.concatenate([toe, waist])
     rear_outline = np.concatenate([heel_arc, waist[::-1]])
@@ -383,11 +389,11 @@ def _shoe(spec: dict[str, Any], rng: np.random.Generator, materials_: dict[str, 
     # The vamp: a dome over the forefoot rising towards the ankle; the quarter: the collar around the heel.
     dome = trimesh.creation.icosphere(subdivisions=2).vertices
     dome = dome[dome[:, 2] >= 0.0] * [0.42 * length, 0.47 * width, 0.75 * upper_height] + [0.05 * length, 0, sole_t]
-    vamp_base = slab(front_outline, sole_t, sole_t, inset=0.04)[: len(front_outline)]
-    vamp = Part("vamp", np.concatenate([dome, vamp_base]), materials_["upper"], *upper_colour)
+    vamp = Part("vamp", np.concatenate([dome, level(front_outline, sole_t, inset=0.04)]), materials_["upper"],
+                *upper_colour)
     collar_top = sole_t + heel + upper_height
-    quarter = Part("quarter", np.concatenate([slab(rear_outline, sole_t + heel, sole_t + heel, inset=0.03)[:len(rear_outline)],
-                                               slab(rear_outline, collar_top, collar_top, inset=0.12)[:len(rear_outline)]]),
+    quarter = Part("quarter", np.concatenate([level(rear_outline, sole_t + heel, inset=0.03),
+                                              level(rear_outline, collar_top, inset=0.12)]),
                    materials_["upper"], *upper_colour)
     opening = Part("opening", slab(rear_outline, collar_top, collar_top + 0.0003, inset=0.3), materials_["upper"],
                    upper_colour[0], _darker(upper_colour[1], 0.25), collide=False, trim=True)
@@ -472,7 +478,7 @@ def _tileable_noise(rng: np.random.Generator, n: int) -> np.ndarray:
 def _pattern_mask(pattern: str, u: np.ndarray, v: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Where the second colour shows: round patches, thin seams, or a broad band."""
     if pattern == "patches":
-        return (np.cos(2 * u) * np.cos(2 * v) > 0.55).astype(np.float64)
+        return (np.cos(u) * np.cos(v) > 0.6).astype(np.float64)
     if pattern == "seams":
         return (np.abs(np.sin(u + 0.3 * np.sin(2 * v))) < 0.08).astype(np.float64)
     return (np.abs(np.sin(v / 2)) > 0.8).astype(np.float64)

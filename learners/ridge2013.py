@@ -405,7 +405,7 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
         relevance.set(title="Feature relevance (end of training)", ylabel="relevance (Σ = 1)")
         relevance.legend(fontsize=7)
         fig.suptitle(f"{name} feature set, {epochs} epoch{'s' if epochs > 1 else ''} (paper Fig. {figure[3:]}); "
-                     f"mean ± std over {len(results['metrics']['class_discovery']['folds'])} runs")
+                     f"mean ± std over {len(results['metrics']['class_discovery']['folds'])} run(s)")
         fig.savefig(directory / f"{figure}_{name}_{epochs}ep.png", dpi=90)
         files[(name, epochs)] = f"figures/{figure}_{name}_{epochs}ep.png"
     return {f"{name}_{epochs}": path for (name, epochs), path in files.items()}
@@ -425,7 +425,7 @@ def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
         "# ridge2013: self-supervised multi-view push affordances",
         "",
         *([f"> **{results['note']}**", ""] if "note" in results else []),
-        f"10 trials × 10-fold cross-validation ({len(metrics['class_discovery']['folds'])} runs here); accuracy at "
+        f"10 trials × 10-fold cross-validation ({len(metrics['class_discovery']['folds'])} run(s) here); accuracy at "
         "the end of training, mean ± std over the runs (population std). Phase shift at "
         f"{results['config']['phase_shift']:g} of training; class discovery by {results['config']['class_discovery']}.",
         "",

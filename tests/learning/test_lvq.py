@@ -8,7 +8,13 @@ import math
 import numpy as np
 import pytest
 from sklearn.base import clone
-from sklearn.utils.estimator_checks import parametrize_with_checks
+from sklearn.utils.estimator_checks import (
+    check_get_params_invariance,
+    check_no_attributes_set_in_init,
+    check_parameters_default_constructible,
+    check_set_params,
+    parametrize_with_checks,
+)
 
 from learners.lvq import (
     GLVQ,
@@ -270,3 +276,10 @@ GLVQ_FAILURES = {"check_classifiers_train": "one online GLVQ epoch from random p
                          expected_failed_checks=lambda estimator: GLVQ_FAILURES if type(estimator) is GLVQ else {})
 def test_sklearn_estimator_checks(estimator, check) -> None:
     check(estimator)
+
+
+@pytest.mark.parametrize("check", [check_parameters_default_constructible, check_no_attributes_set_in_init,
+                                   check_get_params_invariance, check_set_params])
+def test_sslvq_parameter_checks(check) -> None:
+    # Only the parameter checks apply: SSLVQ fits two views (X, Y) without labels, not sklearn's (X, y).
+    check("SSLVQ", SSLVQ())

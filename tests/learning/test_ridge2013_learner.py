@@ -149,3 +149,10 @@ def test_check_table_refuses(table_path: Path, tmp_path: Path) -> None:
     write_table(one_class, path, RIDGE2013, provenance={})
     with pytest.raises(ValidationFailed, match="two affordance classes"):
         ridge2013.check_table(read_table(path))
+
+
+@pytest.mark.slow
+def test_two_workers_write_the_same_bytes(table_path: Path, quick, tmp_path: Path) -> None:
+    out, _ = quick
+    learn(tmp_path, table=table_path, quick=True, seed=3, workers=2)
+    assert (tmp_path / "results.json").read_bytes() == (out / "results.json").read_bytes()

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from learners.xmeans import XMeans, bic, lloyd, validity_vote
 
@@ -55,3 +56,8 @@ def test_seeded_and_predicts_its_clusters() -> None:
 def test_validity_vote_picks_the_blobs() -> None:
     labels = validity_vote(blobs(3, 2), k_max=6, random_state=0, n_init=2)
     assert len(np.unique(labels)) == 3
+
+
+@parametrize_with_checks([XMeans(k_max=4, random_state=0)])
+def test_sklearn_estimator_checks(estimator, check) -> None:
+    check(estimator)

@@ -47,6 +47,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+from sklearn import config_context
 from sklearn.base import BaseEstimator
 from sklearn.dummy import DummyClassifier
 from sklearn.model_selection import StratifiedKFold
@@ -515,23 +516,24 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(len(curve) + len(novel))]
     largest = max(len(fold.train) for fold in curve)
 
-    curve_records = []
-    for fold, fold_seed in tracked(zip(curve, seeds, strict=False), "learn hermans2011 learning curves", unit="fold"):
-        train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
-        record = {"name": fold.name, "n_train": len(train), "n_test": len(test), **_curve_fold(data, train, test,
-                                                                                             fold_seed)}
-        if len(train) == largest:
-            record["baselines"], record["stumps"] = _baseline_fold(data, train, test, feature_table)
-        curve_records.append(record)
-    novel_records = []
-    for fold, fold_seed in tracked(zip(novel, seeds[len(curve):], strict=True), "learn hermans2011 novel categories",
-                                   unit="fold"):
-        train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
-        held_out = str(data["categories"][test[0]])
-        record = {"name": fold.name, "held_out": held_out, "n_train": len(train), "n_test": len(test),
-                  **_novel_fold(data, train, test, fold_seed)}
-        record["baselines"], record["stumps"] = _baseline_fold(data, train, test, feature_table, affordances_only=True)
-        novel_records.append(record)
+    curve_records, novel_records = [], []
+    with config_context(assume_finite=True, skip_parameter_validation=True):  # hundreds of small fits; checked
+        for fold, fold_seed in tracked(zip(curve, seeds, strict=False), "learn hermans2011 learning curves",
+                                       unit="fold"):
+            train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
+            record = {"name": fold.name, "n_train": len(train), "n_test": len(test),
+                      **_curve_fold(data, train, test, fold_seed)}
+            if len(train) == largest:
+                record["baselines"], record["stumps"] = _baseline_fold(data, train, test, feature_table)
+            curve_records.append(record)
+        for fold, fold_seed in tracked(zip(novel, seeds[len(curve):], strict=True),
+                                       "learn hermans2011 novel categories", unit="fold"):
+            train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
+            record = {"name": fold.name, "held_out": str(data["categories"][test[0]]), "n_train": len(train),
+                      "n_test": len(test), **_novel_fold(data, train, test, fold_seed)}
+            record["baselines"], record["stumps"] = _baseline_fold(data, train, test, feature_table,
+                                                                   affordances_only=True)
+            novel_records.append(record)
 
     metrics, baseline_scores = _metrics([r for r in curve_records if r["n_train"] == largest], novel_records)
     edges = [{"svm_edge": r["svm_edge"]} for r in (*curve_records, *novel_records)]
@@ -854,7 +856,8 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
         ax.plot(sizes, mean, marker="o", markersize=3, **style)
         ax.fill_between(sizes, mean - std, mean + std, alpha=0.15, color=style.get("color"))
 
-    fig = Figure(figsize=(11, 6))
+    fig = Figure(figsize=(11, 6.5))
+    fig.subplots_adjust(hspace=0.35, wspace=0.3)
     for i, name in enumerate((*ATTRIBUTE_GROUPS, *CONTINUOUS_ATTRIBUTES)):
         ax = fig.add_subplot(2, 3, i + 1)
         for method, style in (("svm", "-"), ("knn", "--")):
@@ -865,10 +868,10 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
                ylabel=f"mean absolute error [{unit}]" if unit else "error rate")
         ax.legend(frameon=False, fontsize=8)
     fig.suptitle("Attribute prediction error versus training size (paper Fig. 6); mean ± std over draws")
-    fig.tight_layout()
-    fig.savefig(directory / files["attributes"], dpi=120, bbox_inches="tight")
+    fig.savefig(directory / files["attributes"], dpi=100)
 
-    fig = Figure(figsize=(10, 4))
+    fig = Figure(figsize=(10, 4.4))
+    fig.subplots_adjust(top=0.82, wspace=0.25)
     for i, prefix in enumerate(("", "knn_")):
         ax = fig.add_subplot(1, 2, i + 1)
         for j, (method, title) in enumerate(METHODS.items()):
@@ -877,8 +880,7 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
                ylabel="affordance error rate" if i == 0 else "")
         ax.legend(frameon=False, fontsize=8)
     fig.suptitle("Affordance prediction error versus training size; mean ± std over draws")
-    fig.tight_layout()
-    fig.savefig(directory / files["affordances"], dpi=120, bbox_inches="tight")
+    fig.savefig(directory / files["affordances"], dpi=100)
 
     fig = Figure(figsize=(10, 4))
     ax = fig.add_subplot()
@@ -895,7 +897,7 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
            title=f"Per-affordance accuracy at training size {results['config']['largest_train_size']} "
                  "(paper Fig. 8; black: the paper's)")
     ax.legend(frameon=False, fontsize=8, ncol=5, loc="lower center")
-    fig.savefig(directory / files["per_affordance"], dpi=120, bbox_inches="tight")
+    fig.savefig(directory / files["per_affordance"], dpi=100)
 
     fig = Figure(figsize=(6, 4))
     ax = fig.add_subplot()
@@ -904,7 +906,7 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
     ax.set(xlabel="training size", ylabel="affordance error rate",
            title="Affordance SVMs on ground-truth attributes (paper Fig. 9)")
     ax.legend(frameon=False)
-    fig.savefig(directory / files["ground_truth"], dpi=120, bbox_inches="tight")
+    fig.savefig(directory / files["ground_truth"], dpi=100)
 
     fig = Figure(figsize=(8, 4))
     ax = fig.add_subplot()
@@ -920,7 +922,7 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
     ax.set(xticks=positions, xticklabels=held_out, ylim=(0, 1.05), ylabel="accuracy", xlabel="held-out category",
            title="Novel categories: train on the other five (paper Fig. 10)")
     ax.legend(frameon=False, fontsize=8, ncol=3, loc="lower center")
-    fig.savefig(directory / files["novel"], dpi=120, bbox_inches="tight")
+    fig.savefig(directory / files["novel"], dpi=100)
     return {key: f"figures/{name}" for key, name in files.items()}
 
 

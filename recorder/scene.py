@@ -113,9 +113,18 @@ class StageSpec:
 
 def _render_system() -> sapien.render.RenderSystem:
     try:
+        _keep_device()
         return sapien.render.RenderSystem()
     except RuntimeError as error:
         raise RenderUnavailable(f"SAPIEN cannot render ({error}): {INSTALL_HINT}") from None
+
+
+@cache
+def _keep_device() -> sapien.render.RenderSystem:
+    """A render system held for the process's life, in no scene: when the last one is freed (a garbage
+    collection of finished trials' stages) SAPIEN frees the device and its compiled pipelines, and the next
+    stage's first picture compiles them again (tens of seconds on lavapipe)."""
+    return sapien.render.RenderSystem()
 
 
 def worker_threads(workers: int) -> int | None:

@@ -85,7 +85,14 @@ from recorder import objects, variability
 from recorder.episode import Episode, Observer
 from recorder.scene import DEFAULT_RENDER, Stage, StageSpec, add_render_arguments, check_image_codec, render_preset
 from recorder.sensors import Camera, CameraSpec
-from recorder.session import SESSION_FILE, TrialTask, parse_resolution, record_protocol_session, trial_seed
+from recorder.session import (
+    SESSION_FILE,
+    TrialTask,
+    parse_resolution,
+    record_protocol_session,
+    session_id,
+    trial_seed,
+)
 
 PROTOCOL = "ridge2013"
 OBJECT_LIBRARY = "ridge2013_objects.yaml"
@@ -242,7 +249,7 @@ def record_session(out: Path, *, seed: int = 0, workers: int = 1, executor: str 
     calibration = session / CALIBRATION_FILE
     if not calibration.is_file() or verify_recording(calibration) is not None:
         state = json.loads((session / SESSION_FILE).read_text())
-        record_calibration(TrialTask(PROTOCOL, state["config"], session.name, seed, CALIBRATION_INDEX,
+        record_calibration(TrialTask(PROTOCOL, state["config"], session_id(PROTOCOL, seed), seed, CALIBRATION_INDEX,
                                      str(calibration), state["provenance"]))
     return session
 

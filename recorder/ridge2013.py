@@ -44,14 +44,16 @@ frame is ``camera_color_optical_frame``):
 | | | | the camera frame |
 
 The ``parameters_json`` of every trial's TrialEvent holds the object, ``push_region``, ``push_index``, the
-seed, the variability draws (``variability``: placement, speed, wobble, jitter, aim error), the push line
+seed, ``variability`` (the level and what the trial drew: placement, the object's mass and friction, speed,
+wobble, jitter, aim error; ``assets/variability/ridge2013.yaml``), the push line
 (table frame), the object start pose and, from ``post_capture`` on, the ground-truth ``label`` with the pose
 change it was derived from (``pose_change``: yaw and tilt in degrees, displacement in metres).
 
 Labels from the object's pose change between pre_capture and post_capture: ``forward_topple`` when its up
 axis tilted more than :data:`TOPPLE_DEG`; otherwise ``left_rotation`` / ``right_rotation`` when it turned
 more than :data:`ROTATION_DEG` about the vertical, counter-clockwise / clockwise seen from above (its far
-side swings to the pusher's left / right: a push right of centre turns it left); otherwise
+side swings to the pusher's left / right: a push right of centre turns it left; the upright bottle's turn
+about its own axis does not count: neither the hand-labeller nor a point cloud sees it); otherwise
 ``forward_translation``.
 
 Calibration (``calibration.mcap`` in the session directory, beside the trials): the sensor held still at
@@ -437,9 +439,16 @@ def sensor_path(line: PushLine, draw: variability.TrialDraw, timestep: float) ->
     return path
 
 
-def label(before: sapien.Pose, after: sapien.Pose) -> tuple[str, dict[str, float]]:
+def axisymmetric(spec: objects.ObjectSpec) -> bool:
+    """Whether the object is round about its vertical axis (an upright bottle): its turns about that axis
+    change nothing the camera sees."""
+    return all(part.shape == "cylinder" and part.axis == "z" and not any(part.offset[:2]) for part in spec.colliding)
+
+
+def label(before: sapien.Pose, after: sapien.Pose, *, axisymmetric: bool = False) -> tuple[str, dict[str, float]]:
     """The paper's hand label of a push from the object's pose before and after, and the pose change
-    (``tilt_deg``, ``yaw_deg`` counter-clockwise from above, planar ``displacement_m``)."""
+    (``tilt_deg``, ``yaw_deg`` counter-clockwise from above, planar ``displacement_m``); an ``axisymmetric``
+    object's turn about its own axis is no rotation (neither the labeller nor the point cloud sees it)."""
     r0, r1 = (p.to_transformation_matrix()[:3, :3] for p in (before, after))
     tilt = float(np.degrees(np.arccos(np.clip(r0[:, 2] @ r1[:, 2], -1.0, 1.0))))
     turn = r1 @ r0.T
@@ -448,7 +457,7 @@ def label(before: sapien.Pose, after: sapien.Pose) -> tuple[str, dict[str, float
               "displacement_m": round(float(np.linalg.norm(after.p[:2] - before.p[:2])), 6)}
     if tilt > TOPPLE_DEG:
         return "forward_topple", change
-    if abs(yaw) > ROTATION_DEG:
+    if abs(yaw) > ROTATION_DEG and not axisymmetric:
         return ("left_rotation" if yaw > 0 else "right_rotation"), change
     return "forward_translation", change
 
@@ -456,11 +465,13 @@ def label(before: sapien.Pose, after: sapien.Pose) -> tuple[str, dict[str, float
 class Push(Episode):
     """One push of one object on a fresh stage; ``render=False`` runs the physics alone (no camera)."""
 
-    def __init__(self, config: Config, object_id: str, region: str, seed: int, *, render: bool = True) -> None:
+    def __init__(self, config: Config, object_id: str, region: str, seed: int, *, render: bool = True,
+                 session_seed: int | None = None, index: int = 0) -> None:
         self.config = config
         self.region = region
         self.model = variability.load_model(PROTOCOL, config.variability)
-        self.draw = self.model.draw(variability.stream(seed, "draw"))
+        sitting = None if session_seed is None else self.model.session_generator(session_seed, index)
+        self.draw = self.model.draw(variability.stream(seed, "draw"), sitting)
         self.sensing = variability.stream(seed, "sensing")
         self.spec = variability.vary_object(objects.get(object_id, OBJECT_LIBRARY), self.draw)
         self.stage = Stage(StageSpec(), render=render, preset=render_preset(config.render))
@@ -500,7 +511,7 @@ class Push(Episode):
             self._steps(1, observer)
             still = still + 1 if self.at_rest() else 0
         self.after = self.object.pose
-        self.outcome = label(self.before, self.after)
+        self.outcome = label(self.before, self.after, axisymmetric=axisymmetric(self.spec))
         self._enter("post_capture", observer)
         self._enter("trial_end", observer)
 
@@ -514,8 +525,8 @@ class Push(Episode):
     def parameters(self) -> dict[str, Any]:
         """The trial's parameters for ``/afford/trial`` (the label once the push is over)."""
         parameters: dict[str, Any] = {
-            "object": self.spec.id, "push_region": self.region, "variability_level": self.config.variability,
-            "variability": self.draw,
+            "object": self.spec.id, "push_region": self.region,
+            "variability": {"level": self.config.variability, "draw": self.draw},
             "object_start": {"position": _rounded(self.start_pose.p), "quaternion_wxyz": _rounded(self.start_pose.q),
                              "frame": "table"},
             "image": {"width": self.config.resolution[0], "height": self.config.resolution[1]},
@@ -634,7 +645,7 @@ def record_trial(task: TrialTask) -> dict[str, Any]:
     """Record trial ``task.index`` to ``task.path``; returns its summary for session.json."""
     config = Config.from_json(dict(task.config))
     object_id, region, push_index = config.trial(task.index)
-    push = Push(config, object_id, region, task.seed)
+    push = Push(config, object_id, region, task.seed, session_seed=task.session_seed, index=task.index)
     metadata = {**task.metadata(), "render": render_preset(config.render).metadata()}
     with RecordingWriter(task.path, compression=config.compression, metadata=metadata,
                          queue_size=RECORDING_QUEUE_SIZE) as writer:

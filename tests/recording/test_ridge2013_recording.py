@@ -15,8 +15,8 @@ from rosbags.highlevel import AnyReader
 
 from afford_data import messages
 from afford_data.errors import InputError
-from recorder import ridge2013, variability
-from recorder.session import SESSION_FILE, TrialTask, session_id
+from recorder import objects, ridge2013, variability
+from recorder.session import SESSION_FILE, TrialTask, session_id, trial_seed
 
 SEED = 5
 WIDTH, HEIGHT = ridge2013.QUICK.resolution
@@ -91,7 +91,8 @@ def test_quick_session_has_every_object_and_region_and_a_calibration(session: Pa
 
 
 def test_trials_carry_the_contract_topics_with_their_types(trials: list[tuple[dict[str, str], Messages]]) -> None:
-    for types, by_topic in trials:
+    model = variability.load_model("ridge2013", "paper")
+    for index, (types, by_topic) in enumerate(trials):
         assert types == TRIAL_TOPICS
         phases = events(by_topic)
         assert list(phases) == ["trial_start", "pre_capture", "action_start", "action_end", "post_capture",
@@ -112,6 +113,8 @@ def test_trials_carry_the_contract_topics_with_their_types(trials: list[tuple[di
         assert {(t.header.frame_id, t.child_frame_id) for t in tf} >= {("world", FRAME)}
         parameters = phases["trial_end"][1]
         assert {"object", "push_region", "seed", "variability", "label", "pose_change"} <= set(parameters)
+        expected = model.draw(variability.stream(trial_seed(SEED, index), "draw"))
+        assert parameters["variability"] == {"level": "paper", "draw": expected}
 
 
 def test_tracker_samples_at_60_hz_during_the_push(trials: list[tuple[dict[str, str], Messages]]) -> None:
@@ -166,6 +169,9 @@ def test_label_thresholds() -> None:
     assert ridge2013.label(rest, turned(25.0))[0] == "left_rotation"
     assert ridge2013.label(rest, turned(-25.0))[0] == "right_rotation"
     assert ridge2013.label(rest, turned(40.0, tilt_deg=85.0))[0] == "forward_topple"
+    assert ridge2013.label(rest, turned(25.0), axisymmetric=True)[0] == "forward_translation"
+    assert ridge2013.axisymmetric(objects.get("yoghurt_bottle", ridge2013.OBJECT_LIBRARY))
+    assert not ridge2013.axisymmetric(objects.get("biscuit_box", ridge2013.OBJECT_LIBRARY))
 
 
 def test_same_seed_gives_the_same_bytes(session: Path, tmp_path: Path) -> None:

@@ -131,8 +131,8 @@ sensors:
     edge_jump_m: 0.02
     edge_hole_probability: 0.5
     min_range_m: 0.5
-    max_range_m: 4.0
-    source: "Khoshelham & Elberink 2012 (Sensors 12:1437): random depth error grows with z², 4 cm at 5 m; Kinect v1 IR focal ~580 px, baseline 7.5 cm, disparity in 1/8 px; range 0.5 to 4 m (Microsoft); edge holes [assumed]"
+    max_range_m: 5.0
+    source: "Khoshelham & Elberink 2012 (Sensors 12:1437): random depth error grows with z², 4 cm at 5 m; Kinect v1 IR focal ~580 px, baseline 7.5 cm, disparity in 1/8 px; range 0.5 to 5 m; edge holes [assumed]"
   kinect_colour:
     kind: colour
     full_well_e: 6000.0

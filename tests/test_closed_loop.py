@@ -70,7 +70,7 @@ def online(work: Path, dataset: Path, rig: dict[str, Any]) -> dict[str, Any]:
 
 def test_one_new_trial_per_tool_pose_with_metrics_in_range(online: dict[str, Any]) -> None:
     trials = online["online"]["trials"]
-    assert [t["tool_pose"] for t in trials] == TOOL_POSES
+    assert sorted(t["tool_pose"] for t in trials) == TOOL_POSES  # in the online table's order (by sample_id)
     assert online["online"]["failures"] == []
     assert [row["tool_pose"] for row in online["online"]["per_tool_pose"]] == TOOL_POSES
     goal, error = online["metrics"]["goal_accuracy"], online["metrics"]["mean_abs_error"]

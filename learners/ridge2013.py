@@ -28,6 +28,7 @@ from sklearn.svm import SVC
 from afford_data.progress import tracked
 from afford_data.splits import Split
 from learners import baselines
+from learners.grid_search import edge_parameters, edge_summary
 from learners.lvq import GLVQ, GRLVQ, SRNG, SSLVQ, uniform_codebook
 
 PROTOCOL = "ridge2013"
@@ -189,8 +190,9 @@ def _svm(X_train: np.ndarray, y_train: np.ndarray, X_test: np.ndarray, y_test: n
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="The least populated class", category=UserWarning)
         search.fit(X_train, y_train)
-    return {"accuracy": float(np.mean(search.predict(X_test) == y_test)),
-            "C": float(search.best_params_["C"]), "gamma": float(search.best_params_["gamma"])}
+    best = (search.best_params_["C"], search.best_params_["gamma"])
+    return {"accuracy": float(np.mean(search.predict(X_test) == y_test)), "C": float(best[0]),
+            "gamma": float(best[1]), "edge": edge_parameters(np.log2(best), (task["log2_C"], task["log2_gamma"]))}
 
 
 # --- the experiment -------------------------------------------------------------------------------------
@@ -341,10 +343,13 @@ def _summarise(tasks: Sequence[dict[str, Any]], runs: Sequence[dict[str, Any]], 
             n_clusters[name][str(epochs)] = {"mean": float(np.mean(counts)), "std": float(np.std(counts)),
                                              "min": int(min(counts)), "max": int(max(counts))}
     folds = [{"fold": task["fold"], "feature_set": task["feature_set"], "n_train": len(task["train"]),
-              "n_test": len(task["test"]), "svm": run["svm"],
+              "n_test": len(task["test"]), "svm": {k: v for k, v in run["svm"].items() if k != "edge"},
+              "svm_edge": run["svm"]["edge"],
               "lvq_updates": {e: run["epochs"][e]["lvq_updates"] for e in run["epochs"]}}
              for task, run in zip(tasks, runs, strict=True)]
-    return {"metrics": metrics, "baselines": baseline_scores, "classes": class_names.tolist(), "curves": curves,
+    warnings_ = [line for line in [edge_summary(folds)] if line]
+    return {"metrics": metrics, "baselines": baseline_scores, "warnings": warnings_, "classes": class_names.tolist(),
+            "curves": curves,
             "relevances": relevances, "top_features": top, "discovered_clusters": n_clusters, "folds": folds}
 
 
@@ -425,6 +430,7 @@ def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
         "# ridge2013: self-supervised multi-view push affordances",
         "",
         *([f"> **{results['note']}**", ""] if "note" in results else []),
+        *(line for warning in results["warnings"] for line in (f"> **Warning:** {warning}.", "")),
         f"10 trials × 10-fold cross-validation ({len(metrics['class_discovery']['folds'])} run(s) here); accuracy at "
         "the end of training, mean ± std over the runs (population std). Phase shift at "
         f"{results['config']['phase_shift']:g} of training; class discovery by {results['config']['class_discovery']}.",

@@ -16,8 +16,10 @@ import numpy as np
 from scipy.spatial.distance import cdist
 from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.cluster import KMeans
-from sklearn.metrics import calinski_harabasz_score, davies_bouldin_score, silhouette_score
+from sklearn.metrics import calinski_harabasz_score, silhouette_score
 from sklearn.utils.validation import check_is_fitted, check_random_state, check_scalar, validate_data
+
+from learners.cluster_validity import davies_bouldin_standard
 
 
 def bic(X: np.ndarray, labels: np.ndarray, centers: np.ndarray) -> float:
@@ -150,7 +152,8 @@ def _dunn(X: np.ndarray, labels: np.ndarray) -> float:
 
 def validity_vote(X: Any, k_max: int = 10, random_state: Any = None, n_init: int = 10) -> np.ndarray:
     """The cluster labels of the K that most validity indices pick among k-means for K = 2 … ``k_max``
-    (Ridge's code, spec §4.3 step 1): Davies–Bouldin (min), Calinski–Harabasz, Dunn, Krzanowski–Lai and the
+    (Ridge's code, spec §4.3 step 1): Davies–Bouldin (min; the textbook index,
+    ``learners.cluster_validity``), Calinski–Harabasz, Dunn, Krzanowski–Lai and the
     silhouette (max). Krzanowski–Lai needs K − 1 and K + 1, so it votes over K = 2 … k_max − 1; ties of the
     mode go to the smallest K."""
     X = np.asarray(X, dtype=np.float64)
@@ -164,7 +167,7 @@ def validity_vote(X: Any, k_max: int = 10, random_state: Any = None, n_init: int
     dispersion = {k: runs[k].inertia_ for k in ks}
     diff = {k: (k - 1) ** (2 / M) * dispersion[k - 1] - k ** (2 / M) * dispersion[k] for k in ks if k >= 2}
     scores = {
-        "davies_bouldin": {k: -davies_bouldin_score(X, runs[k].labels_) for k in candidates},
+        "davies_bouldin": {k: -davies_bouldin_standard(X, runs[k].labels_) for k in candidates},
         "calinski_harabasz": {k: calinski_harabasz_score(X, runs[k].labels_) for k in candidates},
         "dunn": {k: _dunn(X, runs[k].labels_) for k in candidates},
         "krzanowski_lai": {k: abs(diff[k] / diff[k + 1]) if diff.get(k + 1) else -math.inf

@@ -579,7 +579,7 @@ class Viewing(Episode):
         for k, (bearing, radius) in enumerate(self.viewpoints):
             self.view = k
             self._enter("action_start", observer)
-            self.robot.drive_to(self._arc(bearing, radius), self.body.pose.p)
+            self.robot.drive_to(self._arc(bearing, radius), self.object.pose.p)
             self._within(lambda: self.robot.arrived, DRIVE_LIMIT_S, observer)
             self._aim(self.view_draws[k])
             self._within(lambda: self.robot.aimed, AIM_LIMIT_S, observer)
@@ -595,7 +595,7 @@ class Viewing(Episode):
     def _arc(self, bearing: float, radius: float) -> list[np.ndarray]:
         """Waypoints around the object from the robot's bearing and distance to the view's, at most
         :data:`WAYPOINT_STEP` apart, so the path never crosses the object."""
-        centre = np.asarray(self.body.pose.p[:2])
+        centre = np.asarray(self.object.pose.p[:2])
         turn = _wrap(bearing - self._bearing)
         steps = max(1, int(np.ceil(abs(turn) / WAYPOINT_STEP)))
         path = []

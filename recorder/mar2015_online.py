@@ -76,4 +76,5 @@ def _rig_options(rig: Mapping[str, Any]) -> dict[str, Any]:
     config = mar2015.Config.from_json(dict(rig))
     return {"resolution": config.resolution, "pull_speed": config.pull_speed,
             "grasp_turn": config.grasp_turn_deg, "tracker_noise": config.tracker_noise,
-            "render": config.render, "image_codec": config.image_codec, "tool_set": config.tool_set}
+            "render": config.render, "image_codec": config.image_codec, "tool_set": config.tool_set,
+            "variability": config.variability}

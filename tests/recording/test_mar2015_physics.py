@@ -13,12 +13,14 @@ from afford_data.errors import InputError
 from recorder import mar2015, tools
 from recorder.hand import Hand
 
+RIG = replace(mar2015.DEFAULT, variability="none")
+"""The clean rig: these tests pin its mechanics (what the variability draws is test_variability.py's)."""
 CAUGHT, MISSED = 0.15, 0.05
 """A caught cube comes most of the 20 cm drag; a missed one hardly moves."""
 
 
 def pull(tool: str, pose: str, offset_cm: int, seed: int = 5) -> float:
-    return mar2015.perform_pull(tool, pose, offset_cm / 100.0, seed)
+    return mar2015.perform_pull(tool, pose, offset_cm / 100.0, seed, config=RIG)
 
 
 def test_a_hook_catches_the_cube_on_the_side_its_prong_points_to_and_a_stick_does_not() -> None:
@@ -39,7 +41,7 @@ def test_a_tool_that_comes_down_on_the_cube_presses_on_it_and_moves_it() -> None
     # The front T-bar's prong towards the robot lands on the cube. This pinned "< 0.01" while a scripted stop
     # held the hand on top of the cube and dragged it over (issue 13); the compliant hand now presses on it and
     # the drag tips it over towards the robot, without the tool sinking into it.
-    trial = mar2015.Trial(mar2015.DEFAULT, "double_hook", "front", seed=5, render=False)
+    trial = mar2015.Trial(RIG, "double_hook", "front", seed=5, render=False)
     probe = Contact()
     trial.settle(probe)
     assert trial.pull(0, 0.0, probe) > 0.03
@@ -68,18 +70,18 @@ class Probe(mar2015.Unobserved):
 
 
 def test_the_hand_pushes_the_cube_through_contact_and_nothing_sinks_into_the_table() -> None:
-    trial = mar2015.Trial(mar2015.DEFAULT, "hook", "left", seed=3, render=False)
+    trial = mar2015.Trial(RIG, "hook", "left", seed=3, render=False)
     probe = Probe()
     trial.settle(probe)
     moved = trial.pull(0, -0.02, probe)
     steps = np.linalg.norm(np.diff(np.array(probe.track), axis=0), axis=1)
     assert moved > CAUGHT
-    assert steps.max() < 0.01 * mar2015.DEFAULT.pull_speed / 0.15, "the cube jumped: not pushed"
+    assert steps.max() < 0.01 * RIG.pull_speed / 0.15, "the cube jumped: not pushed"
     assert probe.lowest_cube > -0.001 and probe.lowest_tool > 0.002
 
 
 def test_the_tooltip_sits_where_the_hand_knows_it_in_every_pose() -> None:
-    trial = mar2015.Trial(mar2015.DEFAULT, "blade", "right", seed=0, render=False)
+    trial = mar2015.Trial(RIG, "blade", "right", seed=0, render=False)
     hand: Hand = trial.hand
     tip_in_hand = hand.pose.inv() * hand.tooltip_pose()
     assert np.allclose(tip_in_hand.p, tools.TOOLTIP_IN_HAND, atol=1e-6)
@@ -88,7 +90,7 @@ def test_the_tooltip_sits_where_the_hand_knows_it_in_every_pose() -> None:
 
 
 def test_a_grasp_turn_turns_the_tool_about_its_handle_and_leaves_the_tooltip() -> None:
-    turned = replace(mar2015.DEFAULT, grasp_turn_deg=10.0)
+    turned = replace(RIG, grasp_turn_deg=10.0)
     angles = []
     for seed in range(6):
         trial = mar2015.Trial(turned, "hook", "front", seed=seed, render=False)
@@ -100,7 +102,7 @@ def test_a_grasp_turn_turns_the_tool_about_its_handle_and_leaves_the_tooltip() -
         angles.append(trial.grasp_turn_deg)
     assert 2.0 < np.std(angles) < 25.0 and len(set(angles)) == 6
     assert mar2015.Trial(turned, "hook", "front", seed=4, render=False).grasp_turn_deg == angles[4]
-    exact = replace(mar2015.DEFAULT, grasp_turn_deg=0.0)
+    exact = replace(RIG, grasp_turn_deg=0.0)
     assert mar2015.Trial(exact, "hook", "front", seed=4, render=False).grasp_turn_deg == 0.0
 
 
@@ -108,7 +110,7 @@ def test_the_closed_loop_pull_uses_the_rig_it_is_given() -> None:
     # A front hook that the hand-over turned right by more than 20° reaches over 2.7 cm sideways with its 8 cm
     # prong: it drags the cube from 3 cm to its left (the cube slides along the slanted prong and off it part
     # of the way), where the exact grasp's handle misses it.
-    exact, turned = (replace(mar2015.DEFAULT, grasp_turn_deg=sigma) for sigma in (0.0, 20.0))
+    exact, turned = (replace(RIG, grasp_turn_deg=sigma) for sigma in (0.0, 20.0))
     seed = next(s for s in range(50) if mar2015.Trial(turned, "hook", "front", s, render=False).grasp_turn_deg < -20)
     assert mar2015.perform_pull("hook", "front", 0.03, seed, config=exact) < 0.01
     assert mar2015.perform_pull("hook", "front", 0.03, seed, config=turned) > 0.03

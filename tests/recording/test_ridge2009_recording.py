@@ -20,7 +20,7 @@ from rosbags.highlevel import AnyReader
 from afford_data import messages, pipeline
 from afford_data.errors import InputError
 from afford_data.reader import open_bag
-from recorder import ridge2009
+from recorder import ridge2009, variability
 from recorder.objects import UnknownObject
 from recorder.scene import EPOCH_NS
 from recorder.sensors import depth_edges
@@ -104,7 +104,8 @@ def test_phases_come_in_order_with_the_parameters(trials) -> None:
         assert {e.object_id for e in events} == {("book", "pepsi_can")[index]}
         parameters = json.loads(events[0].parameters_json)
         assert parameters["affordance"] == ("slide", "roll")[index]
-        assert parameters["push"]["speed"] == ridge2009.QUICK.push_speed
+        draw = parameters["variability"]["draw"]  # the push speed is the rig's, jittered by the trial's draw
+        assert parameters["push"]["speed"] == pytest.approx(ridge2009.QUICK.push_speed * draw["push.speed_scale"])
 
 
 def test_stamps_are_log_times_after_the_epoch(trials) -> None:
@@ -191,7 +192,8 @@ def test_a_different_seed_gives_a_different_placement() -> None:
     other = ridge2009.Push(config, "book", trial_seed(4, 0), render=False).start_pose
     assert np.array_equal(first.p, again.p) and np.array_equal(first.q, again.q)
     assert not np.allclose(first.p, other.p)
-    assert np.linalg.norm(first.p[:2] - other.p[:2]) < 0.02
+    for pose in (first, other):  # table frame, near the start: the placement's bounds (3 cm) and the rig's 3 mm
+        assert np.all(np.abs(pose.p[:2] - ridge2009.OBJECT_START) < 0.045)
 
 
 def test_default_and_quick_configs() -> None:
@@ -296,11 +298,14 @@ def test_noisy_depth_stays_within_the_noise_model(interrupted: dict[str, Any]) -
             ["/stereo/depth/image_raw", "/groundtruth/stereo/depth"])}
     depth = messages.depth_to_metres(images["/stereo/depth/image_raw"])
     truth = messages.array_from_image(images["/groundtruth/stereo/depth"])
-    noise = ridge2009.STEREO_NOISE
+    # The default variability (paper) measures depth through disparity (recorder.variability.stereo_depth).
+    noise = variability.load_model("ridge2009", "paper").sensor("stereo")
+    camera = ridge2009.stereo_camera(ridge2009.QUICK)
+    fb = camera.width / 2 / np.tan(np.deg2rad(camera.fovx_deg) / 2) * noise.baseline_m
     valid = np.isfinite(depth)
-    sigma = noise.base + noise.quadratic * truth[valid] ** 2
+    sigma = truth[valid] ** 2 / fb * np.hypot(noise.matching_sigma_px, noise.subpixel_px / np.sqrt(12))
     assert np.all(np.abs(depth[valid] - truth[valid]) <= 6 * sigma + 0.0005)  # 0.5 mm: rounding to mm
     assert np.std(depth[valid] - truth[valid]) > 0.5 * np.mean(sigma)
     holes = ~valid & np.isfinite(truth)
-    explained = depth_edges(truth, noise.edge_jump, noise.edge_width) | (truth > noise.max_range - 0.02)
+    explained = depth_edges(truth, noise.edge_jump_m, noise.edge_width) | (truth > noise.max_range_m - 0.02)
     assert holes.sum() > 0 and np.all(explained[holes])

@@ -15,7 +15,9 @@ from recorder import ridge2009
 
 @pytest.fixture(scope="module")
 def pushes() -> dict[str, tuple[ridge2009.Push, Probe]]:
-    config = ridge2009.make_config()
+    # The clean rig's mechanics (with variability a can at 12 degrees of yaw rolls 15 cm off the push line and may
+    # still roll at the time limit; what the draws do is test_variability.py's).
+    config = ridge2009.make_config(variability="none")
     result = {}
     for index, object_id in enumerate(ridge2009.AFFORDANCES):
         push = ridge2009.Push(config, object_id, seed=index, render=False)
@@ -62,5 +64,5 @@ def test_the_push_has_the_configured_speed(pushes) -> None:
     length = ridge2009.PUSH_END_X - ridge2009.PUSH_START_X
     steps = len(probe.line_errors)
     duration = steps * push.stage.spec.timestep
-    ramp = push.config.push_speed / 1.0  # 1 m/s² ramps at either end
-    assert duration == pytest.approx(length / push.config.push_speed + ramp, abs=2 * push.stage.spec.timestep)
+    ramp = push.push_speed / 1.0  # 1 m/s² ramps at either end; the speed is the config's times the trial's draw
+    assert duration == pytest.approx(length / push.push_speed + ramp, abs=2 * push.stage.spec.timestep)

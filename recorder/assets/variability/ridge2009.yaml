@@ -28,9 +28,9 @@ values:
        (Blau 2001, The significance and use of the friction coefficient, Tribology International 34:585-591);
        spot on the table, dust and wear; 15 %"}
   object.rolling_resistance_scale:
-    {nominal: 1.0, distribution: lognormal, sigma: 0.5, low: 0.25, high: 4.0, unit: "",
+    {nominal: 1.0, distribution: lognormal, sigma: 0.3, low: 0.6, high: 2.0, unit: "",
      source: "assumed: a can's rolling resistance on laminate varies with its seam, dents, label and the spot
-       on the table; a factor of about 1.6 either way"}
+       on the table; 30 %, no less than 0.6 of nominal (a can at 0.6 rolls about 0.8 m, the table's length)"}
   object.restitution_scale:
     {nominal: 1.0, distribution: lognormal, sigma: 0.3, low: 0.3, high: 3.0, unit: "",
      source: "assumed: cardboard, tinplate and plastic against laminate; restitution is poorly known, 30 %"}

@@ -494,7 +494,7 @@ class SSLVQ(BaseEstimator):
         self.lvq_updates_ = 0
         self._auxiliary_stat = RunningStat()
         self._discovery_seed = int(rng.randint(np.iinfo(np.int32).max))
-        self._discovered_at = -1
+        self._discovered_at: tuple[int, str] | None = None
 
     @staticmethod
     def _codebook(init: Any, data: np.ndarray, n_units: int, rng: np.random.RandomState, name: str) -> np.ndarray:
@@ -548,7 +548,7 @@ class SSLVQ(BaseEstimator):
     def discover(self) -> SSLVQ:
         """Class discovery on the output prototypes, cross-view projection, culling and FRC (spec §4.3)."""
         check_is_fitted(self, "codebook_")
-        if self._discovered_at == self.t_:
+        if self._discovered_at == (self.t_, self.class_discovery):
             return self
         from learners.xmeans import XMeans, validity_vote
 
@@ -562,7 +562,7 @@ class SSLVQ(BaseEstimator):
         self.class_weights_ = project_clusters(self.hebbian_, clusters, self.n_clusters_)
         self.prototype_clusters_, self.kept_, margins = cull_prototypes(self.class_weights_)
         self.relevances_ = fisher_relevances(self.codebook_, self.prototype_clusters_, self.kept_, margins)
-        self._discovered_at = self.t_
+        self._discovered_at = (self.t_, self.class_discovery)
         return self
 
     def predict(self, X: Any) -> np.ndarray:

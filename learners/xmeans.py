@@ -18,6 +18,7 @@ from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.cluster import KMeans
 from sklearn.metrics import calinski_harabasz_score, silhouette_score
 from sklearn.utils.validation import check_is_fitted, check_random_state, check_scalar, validate_data
+from threadpoolctl import threadpool_limits
 
 from learners.cluster_validity import davies_bouldin_standard
 
@@ -159,7 +160,8 @@ def validity_vote(X: Any, k_max: int = 10, random_state: Any = None, n_init: int
     X = np.asarray(X, dtype=np.float64)
     rng = check_random_state(random_state)
     ks = range(1, min(k_max, len(X) - 1) + 1)
-    runs = {k: KMeans(k, n_init=n_init, random_state=rng.randint(np.iinfo(np.int32).max)).fit(X) for k in ks}
+    with threadpool_limits(1):  # tens of points: OpenMP threads only add start-up and contention
+        runs = {k: KMeans(k, n_init=n_init, random_state=rng.randint(np.iinfo(np.int32).max)).fit(X) for k in ks}
     candidates = [k for k in ks if k >= 2 and len(np.unique(runs[k].labels_)) == k]
     if not candidates:
         return np.zeros(len(X), dtype=np.intp)

@@ -250,6 +250,9 @@ def test_sslvq_learns_a_two_view_problem_without_labels() -> None:
         assert np.mean(names[predicted] == y[160:]) >= 0.85  # cross-view prediction
     assert model.relevances_.max() == 1.0 and (model.relevances_ >= 0).all()
     assert model.hebbian_.min() >= 0 and model.hebbian_.sum() > 0
+    model.set_params(class_discovery="vote", k_max=5)  # the code's validity-index vote instead
+    assert model.discover().n_clusters_ >= 2
+    assert np.mean(names[model.set_params(class_discovery="xmeans", k_max=10).predict(X[160:])] == y[160:]) >= 0.85
     again = SSLVQ(n_epochs=3, phase_shift=0.1, random_state=0).fit(X[:160], Y[:160])
     np.testing.assert_array_equal(again.codebook_, model.codebook_)
     np.testing.assert_array_equal(again.predict(X[160:]), model.predict(X[160:]))

@@ -59,7 +59,7 @@ from sklearn.utils.validation import check_is_fitted, check_random_state, valida
 from afford_data.progress import tracked
 from learners import baselines
 from learners.grid_search import edge_parameters, edge_summary, ovr_fit_predict
-from learners.kernels import EuclideanHammingKernel, MultichannelChi2Kernel
+from learners.kernels import EuclideanHammingKernel, MultichannelChi2Kernel, chi2_channel_distances
 
 PROTOCOL = "hermans2011"
 CATEGORIES = ("ball", "book", "box", "container", "shoe", "towel")
@@ -580,10 +580,12 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     return results
 
 
-def _arrays(feature_table: Any) -> dict[str, np.ndarray]:
-    """Histograms side by side, attributes (binary first), affordances (0/1) and categories of every row."""
+def _arrays(feature_table: Any) -> dict[str, Any]:
+    """Histograms side by side, attributes (binary first), affordances (0/1) and categories of every row, and
+    the per-channel χ² distances between all rows (computed once; each fold weights its slice)."""
+    X = np.hstack([feature_table.view(view) for view in VIEWS])
     return {
-        "X": np.hstack([feature_table.view(view) for view in VIEWS]),
+        "X": X, "channels": chi2_channel_distances(X, CHANNEL_SIZES),
         "A": np.column_stack([feature_table.column(name).astype(np.float64) for name in ATTRIBUTES]),
         "Y": np.column_stack([feature_table.column(name).astype(np.int64) for name in AFFORDANCES]),
         "categories": feature_table.column(GROUP_COLUMN).astype(str),
@@ -629,11 +631,11 @@ def _edges(*models: _KernelMethod) -> list[str]:
     return ["C"] if sum(model.n_grid_edges_ for model in models) else []
 
 
-def _curve_fold(data: dict[str, np.ndarray], train: np.ndarray, test: np.ndarray, seed: int) -> dict[str, Any]:
+def _curve_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, seed: int) -> dict[str, Any]:
     """One learning-curve fold: every method with SVMs and with kNN, per-affordance accuracy, attribute errors
     and category accuracy. All models share the fold's χ² distances (computed once, as each would)."""
-    X, A, Y, categories = data["X"], data["A"], data["Y"], data["categories"]
-    kernel, D_train, D_test = _fold_distances(X, train, test)
+    A, Y, categories = data["A"], data["Y"], data["categories"]
+    kernel, D_train, D_test = _fold_distances(data, train, test)
     rng = np.random.RandomState(seed)
     accuracy: dict[str, list[float]] = {}
     attribute_error: dict[str, dict[str, float]] = {}
@@ -666,18 +668,19 @@ def _curve_fold(data: dict[str, np.ndarray], train: np.ndarray, test: np.ndarray
             "svm_edge": _edges(*models)}
 
 
-def _fold_distances(X: np.ndarray, train: np.ndarray, test: np.ndarray
+def _fold_distances(data: dict[str, Any], train: np.ndarray, test: np.ndarray
                     ) -> tuple[MultichannelChi2Kernel, np.ndarray, np.ndarray]:
-    """The weighted χ² distance fitted on the training rows, its training matrix and test × train matrix."""
+    """The weighted χ² distance fitted on the training rows (weights from their pairs only), its training
+    matrix and test × train matrix, sliced from the per-channel distances of all rows (``data["channels"]``)."""
     kernel = MultichannelChi2Kernel(CHANNEL_SIZES, output="distance")
-    D_train = kernel.fit_transform(X[train])
-    return kernel, D_train, kernel.transform(X[test])
+    D_train = kernel.fit_channels(data["X"][train], [D[np.ix_(train, train)] for D in data["channels"]])
+    return kernel, D_train, kernel.combine([D[np.ix_(test, train)] for D in data["channels"]])
 
 
-def _novel_fold(data: dict[str, np.ndarray], train: np.ndarray, test: np.ndarray, seed: int) -> dict[str, Any]:
+def _novel_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, seed: int) -> dict[str, Any]:
     """One novel-category fold: the SVM attribute method and direct perception (paper §VI-D), per affordance."""
-    X, A, Y = data["X"], data["A"], data["Y"]
-    kernel, D_train, D_test = _fold_distances(X, train, test)
+    A, Y = data["A"], data["Y"]
+    kernel, D_train, D_test = _fold_distances(data, train, test)
     seeds = np.random.RandomState(seed).randint(np.iinfo(np.int32).max, size=2)
     attribute = AttributeAffordanceClassifier(random_state=seeds[0])._fit_distances(kernel, D_train, Y[train],
                                                                                     A[train])
@@ -688,7 +691,7 @@ def _novel_fold(data: dict[str, np.ndarray], train: np.ndarray, test: np.ndarray
             "svm_edge": _edges(attribute, dp)}
 
 
-def _baseline_fold(data: dict[str, np.ndarray], train: np.ndarray, test: np.ndarray, feature_table: Any, *,
+def _baseline_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, feature_table: Any, *,
                    affordances_only: bool = False) -> tuple[dict[str, dict[str, float]], dict[str, Any]]:
     """Each trivial baseline's score per target (affordance and category accuracy, binary attribute error,
     continuous attribute MAE), fitted on the training part's histograms only; each target's stump rule.
@@ -975,7 +978,8 @@ def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
         "order, and the DP row's stray seventh value dropped.", "",
         f"## Attributes and categories, training size {config['largest_train_size']}", "",
         "Error rates in percent, mean absolute errors in the attribute's unit.", "",
-        *baselines.markdown_table(metrics, {n: b for n, b in base.items() if n.startswith(("attribute_", "category"))},
+        *baselines.markdown_table(metrics, {n: b for n, b in base.items()
+                                   if n.startswith(("attribute_error", "attribute_mae", "category"))},
                                   lambda n, v: "—" if v is None else (f"{v:.3g}" if "_mae_" in n else pct(v))),
         "", "## Learning curves: affordance error rate (%) per training size", "",
         "| training size | " + " | ".join(results["learning_curves"]["affordance_error"]) + " |",

@@ -38,6 +38,18 @@ def chi2_distances(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return np.maximum(-0.5 * additive_chi2_kernel(X, Y), 0.0)  # clip −0.0 and rounding below zero
 
 
+def chi2_channel_distances(X: np.ndarray, channel_sizes: Sequence[int], Y: np.ndarray | None = None
+                           ) -> list[np.ndarray]:
+    """:func:`chi2_distances` of each channel (columns laid side by side in ``channel_sizes``) between the rows
+    of ``X`` and ``Y`` (default ``X``): what :class:`MultichannelChi2Kernel` weights."""
+    X = np.asarray(X, dtype=np.float64)
+    return _chi2_channels(X, X if Y is None else np.asarray(Y, dtype=np.float64), np.cumsum([0, *channel_sizes]))
+
+
+def _chi2_channels(X: np.ndarray, Y: np.ndarray, bounds: np.ndarray) -> list[np.ndarray]:
+    return [chi2_distances(X[:, lo:hi], Y[:, lo:hi]) for lo, hi in pairwise(bounds)]
+
+
 def mean_pairwise(D: np.ndarray) -> float:
     """Mean of a square distance matrix over distinct pairs (its diagonal excluded); 0 for one row."""
     n = D.shape[0]
@@ -67,11 +79,30 @@ class _TrainingWeightedKernel(TransformerMixin, BaseEstimator):
 
     def fit_transform(self, X: Any, y: Any = None) -> np.ndarray:
         """``fit``, then the training rows' kernel (or distance) matrix, from the same channel distances."""
+        X = self._start(X)
+        return self._fit_channels(X, self._channel_distances(X, X))
+
+    def fit_channels(self, X: Any, channels: list[np.ndarray]) -> np.ndarray:
+        """``fit_transform`` given the training rows' per-channel distance matrices (e.g. sliced from
+        :func:`chi2_channel_distances` of all rows, which every fold of a split shares)."""
+        X = self._start(X)
+        if [np.shape(D) for D in channels] != [(len(X), len(X))] * len(self._channel_distances(X[:1], X[:1])):
+            raise ValueError(f"channels must be one ({len(X)}, {len(X)}) matrix per channel")
+        return self._fit_channels(X, channels)
+
+    def combine(self, channels: list[np.ndarray]) -> np.ndarray:
+        """The kernel (or distance, per ``output``) from per-channel distances, with the fitted weights."""
+        check_is_fitted(self, "weights_")
+        return self._output(self._weighted(channels, *np.shape(channels[0])))
+
+    def _start(self, X: Any) -> np.ndarray:
         if self.output not in ("kernel", "distance"):
             raise ValueError(f"output must be 'kernel' or 'distance', got {self.output!r}")
         X = self._validate(X, reset=True)
         self.X_fit_ = X
-        channels = self._channel_distances(X, X)
+        return X
+
+    def _fit_channels(self, X: np.ndarray, channels: list[np.ndarray]) -> np.ndarray:
         self.mean_distances_ = np.array([mean_pairwise(D) for D in channels])
         self.weights_ = np.array([_weight(a) for a in self.mean_distances_])
         return self._output(self._weighted(channels, len(X), len(X)))
@@ -133,8 +164,7 @@ class MultichannelChi2Kernel(_TrainingWeightedKernel):
         return X
 
     def _channel_distances(self, X: np.ndarray, Y: np.ndarray) -> list[np.ndarray]:
-        bounds = self.channel_bounds_
-        return [chi2_distances(X[:, lo:hi], Y[:, lo:hi]) for lo, hi in pairwise(bounds)]
+        return _chi2_channels(X, Y, self.channel_bounds_)
 
 
 class EuclideanHammingKernel(_TrainingWeightedKernel):

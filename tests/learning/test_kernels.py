@@ -17,7 +17,7 @@ from sklearn.utils.estimator_checks import (
     check_set_params,
 )
 
-from learners.kernels import EuclideanHammingKernel, MultichannelChi2Kernel
+from learners.kernels import EuclideanHammingKernel, MultichannelChi2Kernel, chi2_channel_distances
 
 SIZES = (6, 4, 5)
 
@@ -149,3 +149,16 @@ def test_kernel_feeds_a_precomputed_svm_in_a_pipeline() -> None:
 def test_sklearn_parameter_checks(estimator, check) -> None:
     # Only the parameter checks apply: the generic checks feed negative features, which χ² refuses.
     check(type(estimator).__name__, estimator)
+
+
+def test_fitting_on_sliced_channel_distances_is_fitting_on_the_rows() -> None:
+    X = histograms(15, seed=9)
+    train, test = np.arange(10), np.arange(10, 15)
+    channels = chi2_channel_distances(X, SIZES)
+    sliced = MultichannelChi2Kernel(SIZES)
+    gram = sliced.fit_channels(X[train], [D[np.ix_(train, train)] for D in channels])
+    direct = MultichannelChi2Kernel(SIZES).fit(X[train])
+    assert np.allclose(gram, direct.transform(X[train]), rtol=1e-12) and np.allclose(sliced.weights_, direct.weights_)
+    assert np.allclose(sliced.combine([D[np.ix_(test, train)] for D in channels]), direct.transform(X[test]))
+    with pytest.raises(ValueError, match=r"one \(10, 10\) matrix per channel"):
+        sliced.fit_channels(X[train], channels)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
-from functools import cache
+from functools import cache, cached_property
 from importlib import resources
 from typing import Any
 
@@ -67,9 +67,9 @@ class Part:
     secondary: tuple[str, tuple[float, float, float], str] | None = None
     """(colour name, sRGB, pattern: ``patches``, ``seams`` or ``band``)."""
 
-    @property
+    @cached_property
     def hull(self) -> trimesh.Trimesh:
-        """The part's convex mesh."""
+        """The part's convex mesh (computed once; do not modify it)."""
         return trimesh.convex.convex_hull(self.points)
 
 
@@ -138,10 +138,9 @@ class Instance:
                 centres.append(part.points.mean(axis=0))
                 tensors.append(np.eye(3) * 0.4 * mass * part.sphere**2)
                 continue
-            hull = part.hull
-            hull.density = mass / hull.volume
+            hull = part.hull  # of density 1: its inertia scales with the part's density
             centres.append(hull.center_mass)
-            tensors.append(hull.moment_inertia)
+            tensors.append(hull.moment_inertia * mass / (hull.volume * hull.density))
         com = masses @ np.array(centres) / masses.sum()
         inertia = np.zeros((3, 3))
         for tensor, mass, centre in zip(tensors, masses, centres, strict=True):
@@ -388,7 +387,7 @@ def _shoe(spec: dict[str, Any], rng: np.random.Generator, materials_: dict[str, 
     heel_part = Part("heel", slab(rear_outline, 0.0, sole_t + heel), materials_["heel"], *sole_colour, smooth=False)
     # The vamp: a dome over the forefoot rising towards the ankle; the quarter: the collar around the heel.
     dome = trimesh.creation.icosphere(subdivisions=2).vertices
-    dome = dome[dome[:, 2] >= 0.0] * [0.42 * length, 0.47 * width, 0.75 * upper_height] + [0.05 * length, 0, sole_t]
+    dome = dome[dome[:, 2] >= 0.0] * [0.46 * length, 0.47 * width, 0.9 * upper_height] + [0.0, 0, sole_t]
     vamp = Part("vamp", np.concatenate([dome, level(front_outline, sole_t, inset=0.04)]), materials_["upper"],
                 *upper_colour)
     collar_top = sole_t + heel + upper_height

@@ -885,7 +885,8 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
     fig.suptitle("Affordance prediction error versus training size; mean ± std over draws")
     fig.savefig(directory / files["affordances"], dpi=100)
 
-    fig = Figure(figsize=(10, 4))
+    fig = Figure(figsize=(10, 4.6))
+    fig.subplots_adjust(bottom=0.2)
     ax = fig.add_subplot()
     width = 0.8 / len(METHODS)
     positions = np.arange(len(AFFORDANCES) + 1)
@@ -894,12 +895,12 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
         offset = (j - (len(METHODS) - 1) / 2) * width
         ax.bar(positions + offset, [metrics[n]["mean"] for n in names], width,
                yerr=[metrics[n]["std"] for n in names], color=f"C{j}", label=f"{title}, ours")
-        ax.plot(positions + offset, [metrics[n]["paper"] for n in names], "k_", markersize=9,
+        ax.plot(positions + offset, [metrics[n]["paper"] for n in names], "D", color="black", markersize=4,
                 label="paper" if j == 0 else None)
     ax.set(xticks=positions, xticklabels=[*AFFORDANCES, "total"], ylim=(0, 1.05), ylabel="accuracy",
            title=f"Per-affordance accuracy at training size {results['config']['largest_train_size']} "
-                 "(paper Fig. 8; black: the paper's)")
-    ax.legend(frameon=False, fontsize=8, ncol=5, loc="lower center")
+                 "(paper Fig. 8; diamonds: the paper's)")
+    ax.legend(frameon=False, fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.08))
     fig.savefig(directory / files["per_affordance"], dpi=100)
 
     fig = Figure(figsize=(6, 4))
@@ -911,7 +912,8 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
     ax.legend(frameon=False)
     fig.savefig(directory / files["ground_truth"], dpi=100)
 
-    fig = Figure(figsize=(8, 4))
+    fig = Figure(figsize=(8, 4.6))
+    fig.subplots_adjust(bottom=0.24)
     ax = fig.add_subplot()
     held_out = [c for c in CATEGORIES if f"novel_{c}_attribute" in metrics]
     positions = np.arange(len(held_out))
@@ -920,11 +922,11 @@ def _figures(directory: Path, results: dict[str, Any]) -> dict[str, str]:
         offset = (j - 0.5) * 0.4
         ax.bar(positions + offset, [metrics[n]["mean"] for n in names], 0.4, yerr=[metrics[n]["std"] for n in names],
                color=f"C{j}", label=f"{title}, ours")
-        ax.plot(positions + offset, [metrics[n]["paper"] for n in names], "k_", markersize=12,
+        ax.plot(positions + offset, [metrics[n]["paper"] for n in names], "D", color="black", markersize=5,
                 label="paper" if j == 0 else None)
     ax.set(xticks=positions, xticklabels=held_out, ylim=(0, 1.05), ylabel="accuracy", xlabel="held-out category",
            title="Novel categories: train on the other five (paper Fig. 10)")
-    ax.legend(frameon=False, fontsize=8, ncol=3, loc="lower center")
+    ax.legend(frameon=False, fontsize=8, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.16))
     fig.savefig(directory / files["novel"], dpi=100)
     return {key: f"figures/{name}" for key, name in files.items()}
 

@@ -284,7 +284,8 @@ class _OnlineLVQ(ClassifierMixin, BaseEstimator):
 
 
 class GLVQ(_OnlineLVQ):
-    """Generalised LVQ (Sato & Yamada), online, Ridge's rule (``glvq_step``).
+    """Generalised LVQ (Sato & Yamada), online, Ridge's rule (``glvq_step``). Distances use the uniform mask
+    λ = 1/d (spec §4.1's metric) while the update has no λ (§4.4), so the step is d times that of unit weights.
 
     Parameters
     ----------

@@ -518,7 +518,7 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
 
     curve_records, novel_records = [], []
     with config_context(assume_finite=True, skip_parameter_validation=True):  # hundreds of small fits; checked
-        for fold, fold_seed in tracked(zip(curve, seeds, strict=False), "learn hermans2011 learning curves",
+        for fold, fold_seed in tracked(zip(curve, seeds[:len(curve)], strict=True), "learn hermans2011 learning curves",
                                        unit="fold"):
             train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
             record = {"name": fold.name, "n_train": len(train), "n_test": len(test),

@@ -44,7 +44,7 @@ import math
 import numbers
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from sklearn import config_context
@@ -60,6 +60,9 @@ from afford_data.progress import tracked
 from learners import baselines
 from learners.grid_search import edge_parameters, edge_summary, ovr_fit_predict
 from learners.kernels import EuclideanHammingKernel, MultichannelChi2Kernel, chi2_channel_distances
+
+if TYPE_CHECKING:
+    from afford_data.splits import Split
 
 PROTOCOL = "hermans2011"
 CATEGORIES = ("ball", "book", "box", "container", "shoe", "towel")
@@ -478,7 +481,7 @@ def _majority(Y: np.ndarray) -> np.ndarray:
 # --- the experiment ------------------------------------------------------------------------------------
 
 
-def published_splits(table: Any) -> list[Any]:
+def published_splits(table: Any) -> list[Split]:
     """The splits ``learn`` evaluates, as published with a dataset: ``train-sizes`` (for each training size
     10, 20, … 260 — fewer on a smaller table, keeping the paper's 115 / 375 for testing — 5 random draws, the
     rest tests) and ``leave-one-category-out`` (each category tests in turn; 300 images of the others train,

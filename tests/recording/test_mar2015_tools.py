@@ -29,7 +29,9 @@ HEAD_BEYOND_TIP = {  # spec §2: the head's z range relative to the tool tip (mo
     "hook": (0.035, 0.041), "hoe": (0.035, 0.041), "rake": (0.021, 0.027), "flatTop": (0.021, 0.027),
     "hoe2": (0.021, 0.027),
 }
-PAPER_CONFIG = mar2015.make_config(tool_set="paper")
+PAPER_CONFIG = mar2015.make_config(tool_set="paper", variability="none")
+"""The paper's tools on the clean rig: these tests pin the spec's geometry (a reaching error would move the
+contact they describe; the variability's draws are test_variability.py's)."""
 
 
 def bounds(boxes: tuple[tools.Box, ...]) -> tuple[np.ndarray, np.ndarray]:

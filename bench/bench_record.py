@@ -8,7 +8,10 @@ bench/results/record.json).
   after a warm-up; the pair is alternated (recorded, bare, bare, recorded, ...) and the faster run of each
   kind counted (a drift in the machine's speed hits both alike). Target ≤ 1.10 in every preset. The CPU
   seconds of the process (all its threads, lavapipe's included) are taken beside the wall-clock seconds:
-  on a machine shared with other work their ratio is the steadier figure.
+  on a machine shared with other work their ratio is the steadier figure. The recorded trial runs at the
+  default ``--variability paper`` (the cameras' image noise is drawn on every video frame, a sensor model's
+  cost) and at ``none`` (recording alone: messages, serialisation, zstd, the file); the bare loop is the same
+  for both (the variability draw moves the scene, never the renders or steps).
 * frames/s: ``afford record ridge2009`` of a book and a can push at 640×480 with the full sensor set (stereo
   intensity and noisy depth, colour video, masks, ground-truth depth, joint states), timed from process
   start to exit: video frames per second. Against ManiSkill3 ``PushCube-v1`` + ``RecordEpisode`` (640×480
@@ -61,6 +64,8 @@ MANISKILL_REFERENCE_FPS = 9.5
 FPS_OBJECTS = "book,pepsi_can"
 WORKER_OBJECTS = "book,cd_box,tea_box,drink_carton"
 SESSION_REPEATS = 20
+PARTS = ("overhead", "fps", "workers", "session", "floor", "accuracy")
+VARIABILITY = ("paper", "none")
 
 MANISKILL_SCRIPT = """
 import json, sys, tempfile, time
@@ -143,6 +148,10 @@ def _read_pictures(camera: Camera, *, depth: bool) -> None:
         camera._component.get_picture(name)  # the bare SAPIEN readback, nothing on top
 
 
+_WARM: set[str] = set()
+"""The presets this process has rendered and recorded with (warm-up done)."""
+
+
 def _timed(run: Any) -> tuple[float, float]:
     """Wall-clock and CPU seconds (this process, all threads) of ``run()``."""
     wall, cpu = time.perf_counter(), time.process_time()
@@ -150,10 +159,10 @@ def _timed(run: Any) -> tuple[float, float]:
     return time.perf_counter() - wall, time.process_time() - cpu
 
 
-def overhead(preset: str, pairs: int, folder: Path) -> dict[str, Any]:
+def overhead(preset: str, pairs: int, folder: Path, variability: str) -> dict[str, Any]:
     """Seconds of the recorded trial and of the bare loop (best of ``pairs`` alternated runs each), wall-clock
     and CPU."""
-    config = ridge2009.make_config(objects="book", pushes=1, render=preset)
+    config = ridge2009.make_config(objects="book", pushes=1, render=preset, variability=variability)
     task = TrialTask(ridge2009.PROTOCOL, config.to_json(), "bench", 0, 0, str(folder / f"{preset}.mcap"), {})
 
     def recorded() -> None:
@@ -168,8 +177,10 @@ def overhead(preset: str, pairs: int, folder: Path) -> dict[str, Any]:
         times["bare_frames"] = loop.frames
 
     times: dict[str, Any] = {}
-    bare()  # warm-up: the shaders compile on a process's first pictures,
-    recorded()  # the message types' serialisers on its first recording
+    if preset not in _WARM:  # the shaders compile on a process's first pictures, the serialisers on its first
+        bare()  # recording
+        recorded()
+        _WARM.add(preset)
     runs: dict[str, list[tuple[float, float]]] = {"recorded": [], "bare": []}
     for pair in range(pairs):
         order = (recorded, bare) if pair % 2 == 0 else (bare, recorded)
@@ -178,9 +189,9 @@ def overhead(preset: str, pairs: int, folder: Path) -> dict[str, Any]:
     assert times["frames"] == times["bare_frames"], times
     wall = {kind: min(w for w, _ in values) for kind, values in runs.items()}
     cpu = {kind: min(c for _, c in values) for kind, values in runs.items()}
-    return {"preset": preset, "frames": times["frames"], "recorded_s": round(wall["recorded"], 3),
-            "bare_s": round(wall["bare"], 3), "recorded_cpu_s": round(cpu["recorded"], 3),
-            "bare_cpu_s": round(cpu["bare"], 3),
+    return {"preset": preset, "variability": variability, "frames": times["frames"],
+            "recorded_s": round(wall["recorded"], 3), "bare_s": round(wall["bare"], 3),
+            "recorded_cpu_s": round(cpu["recorded"], 3), "bare_cpu_s": round(cpu["bare"], 3),
             "runs": {k: [[round(w, 3), round(c, 3)] for w, c in vs] for k, vs in runs.items()},
             "ratio": round(wall["recorded"] / wall["bare"], 4), "cpu_ratio": round(cpu["recorded"] / cpu["bare"], 4)}
 
@@ -286,6 +297,55 @@ def accuracy(preset: str, codec: str, folder: Path, objects: str | None) -> dict
 # --- report ----------------------------------------------------------------------------------------------
 
 
+def report(results: dict[str, Any]) -> dict[str, bool]:
+    """Print the figures of the parts that ran; returns which targets they meet."""
+    met: dict[str, bool] = {}
+    for row in results.get("overhead", []):
+        print(f"overhead   {row['preset']:5s} variability {row['variability']:5s} {row['frames']} frames: recorded "
+              f"{row['recorded_s']:.2f} s, bare loop {row['bare_s']:.2f} s; ratio {row['ratio']:.3f} (target ≤ "
+              f"{TARGETS['overhead']}); CPU {row['recorded_cpu_s']:.2f} s against {row['bare_cpu_s']:.2f} s, "
+              f"ratio {row['cpu_ratio']:.3f}")
+    if "overhead" in results:
+        for variability in VARIABILITY:
+            rows = [row for row in results["overhead"] if row["variability"] == variability]
+            met[f"overhead ({variability})"] = all(row["ratio"] <= TARGETS["overhead"] for row in rows)
+    if "fps" in results:
+        reference = results["maniskill"]
+        for name, row in results["fps"].items():
+            print(f"frames/s   {name:8s} {row['frames']} frames of {row['trials']} trials in {row['seconds']:.1f} s "
+                  f"(process start included): {row['fps']:.1f} frames/s, {row['fps'] / reference['fps']:.2f}× "
+                  "ManiSkill3")
+        print(f"ManiSkill3 {reference['fps']:.2f} frames/s ({reference['source']})")
+        met.update({f"fps_{name}": results["fps"][name]["fps"] / reference["fps"] >= TARGETS[f"fps_{name}"]
+                    for name in RENDER_PRESETS})
+    if "workers" in results:
+        w = results["workers"]
+        print(f"workers    {w['trials']} trials: 1 worker {w['one_worker_s']:.1f} s, 2 workers "
+              f"{w['two_workers_s']:.1f} s; ratio {w['ratio']:.3f}")
+    if "session" in results:
+        s = results["session"]
+        print(f"session    {s['trials']} trials with 2 workers: {s['seconds']:.1f} s, {s['bytes'] / 1e6:.1f} MB → "
+              f"default 160-trial session ≈ {s['default_session_s'] / 60:.1f} min, "
+              f"{s['default_session_bytes'] / 1e9:.2f} GB ({s['extrapolated']})")
+        met["session_s"] = s["default_session_s"] <= TARGETS["session_s"]
+    for row in results.get("floor", []):
+        print(f"floor      {row['preset']:5s} bare loop of {row['trials']} trials, one process: {row['bare_s']:.1f} s "
+              f"for {row['frames']} frames ({row['renders']} renders, {row['bare_fps']:.1f} frames/s), physics alone "
+              f"{row['physics_s']:.1f} s → default session ≥ {row['default_session_bare_s'] / 60:.1f} min before "
+              f"recording (physics {row['default_session_physics_s'] / 60:.1f} min; {row['extrapolated']}); "
+              f"{SESSION_TARGET_S // 60} min needs {row['fps_for_target']:.1f} frames/s")
+    for row in results.get("accuracy", []):
+        print(f"accuracy   {row['preset']:5s} {row['image_codec']:4s} {row['trials']} trials: segmentation IoU min "
+              f"{row['iou_min']:.3f} mean {row['iou_mean']:.3f}; tracker median error max "
+              f"{row['tracker_median_px_max']:.2f} px")
+    print(f"load average {results['load_average_before']} before, {results['load_average_after']} after "
+          f"({results['cpus']} CPUs); parts run: {', '.join(results['parts'])}")
+    for name, ok in met.items():
+        target = TARGETS[name.split(" ")[0]]
+        print(f"{name:20s} target {target}: {'met' if ok else 'MISSED'}")
+    return met
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true",
@@ -293,65 +353,48 @@ def main() -> int:
                              "objects for accuracy")
     parser.add_argument("--maniskill", metavar="PYTHON", help="an interpreter with mani_skill installed")
     parser.add_argument("--baseline-tree", type=Path, metavar="DIR", help="older code to record with, for before/after")
+    parser.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated parts to run (default all: "
+                        f"{','.join(PARTS)}); the targets of the parts left out are not judged")
+    parser.add_argument("--results", type=Path, default=RESULTS, help=f"where the figures go (default {RESULTS})")
     args = parser.parse_args()
-    results: dict[str, Any] = {"quick": args.quick, "load_average_before": round(os.getloadavg()[0], 2),
+    parts = set(args.parts.split(","))
+    if not parts <= set(PARTS):
+        parser.error(f"--parts takes {', '.join(PARTS)}, got {args.parts}")
+    results: dict[str, Any] = {"quick": args.quick, "parts": sorted(parts),
+                               "load_average_before": round(os.getloadavg()[0], 2),
                                "cpus": len(os.sched_getaffinity(0))}
     with tempfile.TemporaryDirectory(prefix="bench-record-") as scratch:
         folder = Path(scratch)
-        results["overhead"] = [overhead(preset, 1 if args.quick else 3, folder) for preset in RENDER_PRESETS]
-        results["fps"] = {preset: record_cli(folder / f"fps-{preset}", FPS_OBJECTS, preset=preset)
-                          for preset in RENDER_PRESETS}
-        if args.baseline_tree is not None:
-            results["fps"]["baseline"] = record_cli(folder / "fps-baseline", FPS_OBJECTS, tree=args.baseline_tree)
-        reference = ({"source": args.maniskill, **maniskill(args.maniskill, results["fps"]["paper"]["frames"])}
-                     if args.maniskill else {"source": "issue 12's measurement", "fps": MANISKILL_REFERENCE_FPS})
-        results["maniskill"] = reference
-        results["workers"] = workers(folder, ",".join(WORKER_OBJECTS.split(",")[:2]) if args.quick else WORKER_OBJECTS)
-        session = record_cli(folder / "session", ",".join(ridge2009.AFFORDANCES), workers=2)
-        results["session"] = {**session, "default_session_s": round(session["seconds"] * SESSION_REPEATS, 1),
-                              "default_session_bytes": session["bytes"] * SESSION_REPEATS,
-                              "extrapolated": f"{session['trials']} trials × {SESSION_REPEATS}"}
-        results["floor"] = [floor(preset) for preset in ([DEFAULT_RENDER] if args.quick else RENDER_PRESETS)]
-        objects = "book,cd_box,pepsi_can,tennis_ball_tube" if args.quick else None
-        variants = [(preset, "raw") for preset in RENDER_PRESETS] + [("paper", "jpeg")]
-        results["accuracy"] = [accuracy(preset, codec, folder, objects) for preset, codec in variants]
+        if "overhead" in parts:
+            results["overhead"] = [overhead(preset, 1 if args.quick else 3, folder, variability)
+                                   for preset in RENDER_PRESETS for variability in VARIABILITY]
+        if "fps" in parts:
+            results["fps"] = {preset: record_cli(folder / f"fps-{preset}", FPS_OBJECTS, preset=preset)
+                              for preset in RENDER_PRESETS}
+            if args.baseline_tree is not None:
+                results["fps"]["baseline"] = record_cli(folder / "fps-baseline", FPS_OBJECTS, tree=args.baseline_tree)
+            results["maniskill"] = (
+                {"source": args.maniskill, **maniskill(args.maniskill, results["fps"]["paper"]["frames"])}
+                if args.maniskill else {"source": "issue 12's measurement", "fps": MANISKILL_REFERENCE_FPS})
+        if "workers" in parts:
+            results["workers"] = workers(folder, ",".join(WORKER_OBJECTS.split(",")[:2]) if args.quick
+                                         else WORKER_OBJECTS)
+        if "session" in parts:
+            session = record_cli(folder / "session", ",".join(ridge2009.AFFORDANCES), workers=2)
+            results["session"] = {**session, "default_session_s": round(session["seconds"] * SESSION_REPEATS, 1),
+                                  "default_session_bytes": session["bytes"] * SESSION_REPEATS,
+                                  "extrapolated": f"{session['trials']} trials × {SESSION_REPEATS}"}
+        if "floor" in parts:
+            results["floor"] = [floor(preset) for preset in ([DEFAULT_RENDER] if args.quick else RENDER_PRESETS)]
+        if "accuracy" in parts:
+            objects = "book,cd_box,pepsi_can,tennis_ball_tube" if args.quick else None
+            variants = [(preset, "raw") for preset in RENDER_PRESETS] + [("paper", "jpeg")]
+            results["accuracy"] = [accuracy(preset, codec, folder, objects) for preset, codec in variants]
     results["load_average_after"] = round(os.getloadavg()[0], 2)
-    for row in results["overhead"]:
-        print(f"overhead   {row['preset']:5s} {row['frames']} frames: recorded {row['recorded_s']:.2f} s, "
-              f"bare loop {row['bare_s']:.2f} s; ratio {row['ratio']:.3f} (target ≤ {TARGETS['overhead']}); "
-              f"CPU {row['recorded_cpu_s']:.2f} s against {row['bare_cpu_s']:.2f} s, ratio {row['cpu_ratio']:.3f}")
-    for name, row in results["fps"].items():
-        print(f"frames/s   {name:8s} {row['frames']} frames of {row['trials']} trials in {row['seconds']:.1f} s "
-              f"(process start included): {row['fps']:.1f} frames/s, {row['fps'] / reference['fps']:.2f}× ManiSkill3")
-    print(f"ManiSkill3 {reference['fps']:.2f} frames/s ({reference['source']})")
-    w = results["workers"]
-    print(f"workers    {w['trials']} trials: 1 worker {w['one_worker_s']:.1f} s, 2 workers {w['two_workers_s']:.1f} s; "
-          f"ratio {w['ratio']:.3f}")
-    s = results["session"]
-    print(f"session    {s['trials']} trials with 2 workers: {s['seconds']:.1f} s, {s['bytes'] / 1e6:.1f} MB → default "
-          f"160-trial session ≈ {s['default_session_s'] / 60:.1f} min, {s['default_session_bytes'] / 1e9:.2f} GB "
-          f"({s['extrapolated']})")
-    for row in results["floor"]:
-        print(f"floor      {row['preset']:5s} bare loop of {row['trials']} trials, one process: {row['bare_s']:.1f} s "
-              f"for {row['frames']} frames ({row['renders']} renders, {row['bare_fps']:.1f} frames/s), physics alone "
-              f"{row['physics_s']:.1f} s → default session ≥ {row['default_session_bare_s'] / 60:.1f} min before "
-              f"recording (physics {row['default_session_physics_s'] / 60:.1f} min; {row['extrapolated']}); "
-              f"{SESSION_TARGET_S // 60} min needs {row['fps_for_target']:.1f} frames/s")
-    for row in results["accuracy"]:
-        print(f"accuracy   {row['preset']:5s} {row['image_codec']:4s} {row['trials']} trials: segmentation IoU min "
-              f"{row['iou_min']:.3f} mean {row['iou_mean']:.3f}; tracker median error max "
-              f"{row['tracker_median_px_max']:.2f} px")
-    print(f"load average {results['load_average_before']} before, {results['load_average_after']} after "
-          f"({results['cpus']} CPUs)")
-    ratios = {f"fps_{name}": results["fps"][name]["fps"] / reference["fps"] for name in RENDER_PRESETS}
     results["targets"] = TARGETS
-    results["met"] = {"overhead": all(row["ratio"] <= TARGETS["overhead"] for row in results["overhead"]),
-                      "session_s": results["session"]["default_session_s"] <= SESSION_TARGET_S,
-                      **{name: ratios[name] >= TARGETS[name] for name in ratios}}
-    for name, ok in results["met"].items():
-        print(f"{name:10s} target {TARGETS[name]}: {'met' if ok else 'MISSED'}")
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    results["met"] = report(results)
+    args.results.parent.mkdir(parents=True, exist_ok=True)
+    args.results.write_text(json.dumps(results, indent=2) + "\n")
     return 0
 
 

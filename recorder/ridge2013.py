@@ -483,7 +483,6 @@ class Push(Episode):
         self.camera = Camera(self.stage, kinect(config)) if render else None
         self.finger = Fingertip(self.stage, render=render)
         self.finger.place(self.stage.to_world(PARK), np.eye(3))
-        self.source = tracker_source(self.stage)
         self.line: PushLine | None = None
         self.before = self.after = sapien.Pose()
         self.outcome: tuple[str, dict[str, float]] | None = None

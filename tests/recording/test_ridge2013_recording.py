@@ -149,8 +149,10 @@ def test_labels_are_the_pose_changes(trials: list[tuple[dict[str, str], Messages
     for _, by_topic in trials:
         (_, before), (_, after) = by_topic["/groundtruth/objects"]
         poses = [sapien.Pose(*(list(a) for a in messages.pose_arrays(state.pose))) for state in (before, after)]
-        label, change = ridge2013.label(*poses)
-        assert events(by_topic)["trial_end"][1]["label"] == label
+        parameters = events(by_topic)["trial_end"][1]
+        round_object = ridge2013.axisymmetric(objects.get(parameters["object"], ridge2013.OBJECT_LIBRARY))
+        label, change = ridge2013.label(*poses, axisymmetric=round_object)
+        assert parameters["label"] == label and parameters["pose_change"] == change
         labels.append(label)
         assert change["displacement_m"] > 0.01  # every push moved its object
     assert len(set(labels)) >= 2
@@ -220,3 +222,20 @@ def test_config_cycles_regions_and_refuses_bad_options() -> None:
         ridge2013.make_config(variability="some")
     with pytest.raises(InputError, match="--pushes"):
         ridge2013.make_config(pushes=0)
+
+
+class _Silent:
+    def event(self, episode: Any, phase: str) -> None: ...
+
+    def stepped(self, episode: Any) -> None: ...
+
+
+def test_variability_none_is_the_clean_rig() -> None:
+    config = ridge2013.make_config(quick=True, variability="none")
+    push = ridge2013.Push(config, "marshmallow_box", "centre", trial_seed(SEED, 1), render=False)
+    push.run(_Silent())
+    assert np.allclose(push.start_pose.p[:2], [0.10, 0.0]) and push.start_pose.q.tolist() == [1.0, 0.0, 0.0, 0.0]
+    view = np.subtract(ridge2013.CAMERA_TARGET, ridge2013.CAMERA_EYE)[:2]
+    assert np.allclose(push.line.direction[:2], view / np.linalg.norm(view), atol=1e-3)
+    assert push.outcome[0] == "forward_translation"  # square to the camera, pushed through its centre
+    assert push.draw == variability.load_model("ridge2013", "none").nominal()

@@ -9,7 +9,8 @@ paper's procedure: "zooming, so that all objects are viewed at the same magnific
 issues"); then it takes one picture. Where the object is comes from an overhead tracker (the paper's overhead
 camera), with its error. One trial is one object instance; the default session views all 59 instances, the
 images of each category spread over its instances (:func:`paper_views`): 375 images, 55 to 67 a category.
-The behaviour trials (push, grasp, … tried physically) are not recorded yet.
+Of the behaviour trials, push and traverse can be tried physically (:func:`try_behaviour`, physics only, with
+their success criteria); none is recorded or labelled yet, and the robot has no gripper yet.
 
 The robot (one articulation): a 45.5 × 38.1 × 23.7 cm base of 9 kg on two 19.5 cm wheels 33 cm apart and a
 frictionless rear caster (the Pioneer 3-DX datasheet), a pan link and a tilt link carrying the camera, whose
@@ -358,6 +359,7 @@ class Pioneer:
         self._head = np.array([0.0, 0.0, self.fov])  # the rate-limited setpoints
         self._path: list[np.ndarray] = []
         self._face: np.ndarray | None = None
+        self._speed = DRIVE_SPEED
         self._head_target[2] = self.fov
         stage.before_step.append(self.update)
 
@@ -393,10 +395,12 @@ class Pioneer:
 
     # --- commands
 
-    def drive_to(self, path: list[np.ndarray], face: np.ndarray) -> None:
-        """Drive through the (x, y) waypoints of ``path``, then turn to face ``face``."""
+    def drive_to(self, path: list[np.ndarray], face: np.ndarray | None = None, *, speed: float = DRIVE_SPEED) -> None:
+        """Drive through the (x, y) waypoints of ``path`` at up to ``speed`` (m/s), then turn to face ``face``
+        (when given)."""
         self._path = [np.asarray(p, dtype=np.float64) for p in path]
-        self._face = np.asarray(face, dtype=np.float64)[:2]
+        self._face = None if face is None else np.asarray(face, dtype=np.float64)[:2]
+        self._speed = speed
 
     @property
     def arrived(self) -> bool:
@@ -446,7 +450,7 @@ class Pioneer:
             if abs(error) > np.deg2rad(45.0):
                 return 0.0, turn
             ramp = distance if len(self._path) == 1 else 1.0
-            return float(min(DRIVE_SPEED, 1.5 * ramp) * np.cos(error)), turn
+            return float(min(self._speed, 1.5 * ramp) * np.cos(error)), turn
         if self._face is not None:
             error = _wrap(float(np.arctan2(self._face[1] - y, self._face[0] - x)) - yaw)
             if abs(error) < FACING_RAD and abs(float(self.articulation.qvel[self._order[0]])) < 0.05:
@@ -633,6 +637,81 @@ class Viewing(Episode):
         self.camera.zoom(float(np.rad2deg(self.robot.fov)))
         self.camera.aim(self.stage.to_table(eye), self.stage.to_table(eye + forward))
         self.camera.capture()
+
+
+# --- behaviours (tried physically; not yet recorded or labelled) -------------------------------------
+
+BEHAVIOURS = ("push", "traverse")
+"""The behaviours tried so far (the paper's seven: push, shove, grasp, lift, drag, carry, traverse)."""
+APPROACHES_DEG = (0.0, 90.0, 180.0, 270.0)
+"""Approach directions in the object's frame: an affordance holds only if every one succeeds (the paper
+counts one that succeeds only from a constrained pose as absent)."""
+TRY_APPROACH_M, PUSH_TRAVEL_M, TRAVERSE_BEYOND_M = 0.8, 0.4, 0.6
+"""The bumper starts this far from the object's centre; a push ends with the base's centre this far past
+it, a traverse with its rear this far past it."""
+TRY_SPEED, TRY_LIMIT_S, TRY_SETTLE_S = 0.3, 20.0, 1.0
+PUSHED_M, TOPPLED_FRACTION, TIPPED_DEG = 0.15, 0.25, 25.0
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One try of a behaviour on an instance from one approach, its outcome and what decided it."""
+
+    instance: str
+    behaviour: str
+    approach_deg: float
+    success: bool
+    measures: dict[str, float | bool]
+
+
+def try_behaviour(instance_id: str, behaviour: str, approach_deg: float) -> Attempt:
+    """Try ``behaviour`` on ``instance_id`` (lying at the origin, square to the world) from ``approach_deg``,
+    physics only. Success criteria: ``push``: the base drives through the object's centre and the object
+    moves on ahead of the bumper (at least :data:`PUSHED_M`, within the bumper's width) without toppling (its
+    centre keeps its height within :data:`TOPPLED_FRACTION` of the object's); ``traverse``: the base drives
+    over it, reaching its goal past it with the object behind its rear and the base never tipping beyond
+    :data:`TIPPED_DEG`."""
+    if behaviour not in BEHAVIOURS:
+        raise InputError(f"behaviour must be one of {', '.join(BEHAVIOURS)}, got {behaviour!r}")
+    instance = objects.get(instance_id)
+    stage = Stage(StageSpec(timestep=TIMESTEP, table=False), render=False)
+    entity = objects.build(stage.scene, instance, sapien.Pose([0.0, 0.0, 0.0005]), render=False)
+    heading = float(np.deg2rad(approach_deg))
+    along, across = np.array([np.cos(heading), np.sin(heading)]), np.array([-np.sin(heading), np.cos(heading)])
+    half = BASE_SIZE[0] / 2
+    start = -along * (TRY_APPROACH_M + half)
+    robot = Pioneer(stage, float(start[0]), float(start[1]), heading, fov_deg=FOV_LIMITS_DEG[1])
+    goal = along * (PUSH_TRAVEL_M if behaviour == "push" else TRAVERSE_BEYOND_M + half)
+    robot.drive_to([goal], speed=TRY_SPEED)
+    centre_height = (instance.bounds[0, 2] + instance.bounds[1, 2]) / 2
+    tipped = 0.0
+    for _ in range(stage.steps_for(TRY_LIMIT_S)):
+        stage.step()
+        tipped = max(tipped, _tilt_deg(robot.base_pose))
+        if robot.arrived:
+            break
+    for _ in range(stage.steps_for(TRY_SETTLE_S)):
+        stage.step()
+    pose = entity.pose
+    moved = float(pose.p[:2] @ along)
+    measures: dict[str, float | bool] = {
+        "object_along_m": round(moved, 4), "object_across_m": round(float(pose.p[:2] @ across), 4),
+        "object_centre_drop_m": round(float(centre_height - (pose * sapien.Pose((instance.bounds[0]
+                                                                                 + instance.bounds[1]) / 2)).p[2]), 4),
+        "base_along_m": round(float(robot.base_pose.p[:2] @ along), 4), "base_tipped_deg": round(tipped, 2),
+        "arrived": robot.arrived}
+    if behaviour == "push":
+        success = (moved >= PUSHED_M and abs(float(measures["object_across_m"])) < BASE_SIZE[1] / 2
+                   and abs(float(measures["object_centre_drop_m"])) < TOPPLED_FRACTION * instance.bounds[1, 2])
+    else:
+        success = (robot.arrived and moved < float(measures["base_along_m"]) - half and tipped < TIPPED_DEG)
+    return Attempt(instance_id, behaviour, float(approach_deg), bool(success), measures)
+
+
+def _tilt_deg(pose: sapien.Pose) -> float:
+    """How far ``pose``'s z axis leans from the vertical, in degrees."""
+    up = pose.to_transformation_matrix()[2, 2]
+    return float(np.rad2deg(np.arccos(np.clip(up, -1.0, 1.0))))
 
 
 # --- recording ---------------------------------------------------------------------------------------

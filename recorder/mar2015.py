@@ -336,9 +336,10 @@ class Trial(Episode):
         lighting = None if session_seed is None else self.model.session_generator(session_seed, index)
         self.draw = draw = self.model.draw(stream(seed, "draw"), lighting)
         self.reach_rng, self.sensing_rng = stream(seed, "reach"), stream(seed, "sensing")
-        self.reach_bias = np.array([draw["reach.bias_x_m"], draw["reach.bias_y_m"], draw["reach.bias_z_m"]])
+        self.reach_bias = np.array([draw["reach.bias_x_m"], draw["reach.bias_y_m"], 0.0])
         self.reach_error = np.zeros(3)
-        """The reaching error of the current pull (table axes, m): the trial's bias plus the pull's jitter."""
+        """The reaching error of the current pull (table axes, m): the trial's bias plus the pull's jitter, both
+        horizontal (the robot knows the table's height; assets/variability/mar2015.yaml)."""
         self.pull_speed = config.pull_speed * draw["pull.speed_scale"]
         stage = StageSpec()
         light = sun(stage.sun_direction, stage.sun_colour, stage.ambient, draw)
@@ -430,7 +431,7 @@ class Trial(Episode):
         tracked = self.stage.to_table(before)[:2] + self.rng.normal(0.0, self.config.tracker_noise, 2)
         aim = (tracked[0] + BEHIND, tracked[1] + offset)
         jitter = self.model.draw_action(self.reach_rng)
-        self.reach_error = self.reach_bias + np.array([jitter[f"reach.d{axis}_m"] for axis in "xyz"])
+        self.reach_error = self.reach_bias + np.array([jitter["reach.dx_m"], jitter["reach.dy_m"], 0.0])
         target = self.stage.to_world([*aim, self.tool_set.tip_height(offset)]) + self.reach_error
         approach = self.tool_set.approach_height_m
         orientation = self.hand.pull_orientation(aim)

@@ -420,9 +420,12 @@ def recorded_truth(bag) -> RecordedTruth:
 
 @pytest.fixture(scope="session")
 def quick_session(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """One quick ridge2009 session (all eight objects, one push each) recorded in the simulator."""
+    """One quick ridge2009 session (all eight objects, one push each) recorded in the simulator, on the clean rig:
+    these tests pin the converter's accuracy against the ground truth there (with --variability paper's image
+    noise and light the tracker's median error on the book grew from under 5 px to 8 px, docs/variability.md)."""
     recorder = pytest.importorskip("recorder.ridge2009")
-    return recorder.record_session(tmp_path_factory.mktemp("ridge2009") / "quick", quick=True, seed=0)
+    return recorder.record_session(tmp_path_factory.mktemp("ridge2009") / "quick", quick=True, seed=0,
+                                   variability="none")
 
 
 @pytest.fixture(scope="session")

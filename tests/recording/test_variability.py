@@ -203,7 +203,7 @@ def test_mar2015_reaches_with_the_trial_bias_and_a_jitter_per_pull() -> None:
     for index in range(2):
         trial.pull(index, 0.0, observer)
         errors.append(trial.reach_error.copy())
-    bias = [draw["reach.bias_x_m"], draw["reach.bias_y_m"], draw["reach.bias_z_m"]]
+    bias = [draw["reach.bias_x_m"], draw["reach.bias_y_m"], 0.0]
     assert not np.allclose(errors[0], errors[1])
     assert np.all(np.abs(np.array(errors) - bias) <= 0.015)
 

@@ -4,6 +4,9 @@
 # one draw per block of session_trials consecutive trials) and its source. At level "none" every value is its
 # nominal: the clean rig. Offsets add to the rig's own noises (the cube's 1 cm home jitter, --tracker-noise,
 # --grasp-turn), scales multiply the tool set's nominal cube and the hand's drive (recorder/hand.py).
+# The reaching error is horizontal: the table's height is known to the robot (iKinGaze projects on the table
+# plane, paper sec. II-C), and a tool driven below the table top wedged the cube under it until PhysX flung it
+# 40-60 cm (a simulation artefact, not a reach).
 
 session_trials: 21  # assumed: one sitting is one pass over the 21 tool-poses
 
@@ -27,9 +30,6 @@ values:
   reach.bias_y_m:
     {nominal: 0.0, distribution: normal, sigma: 0.010, low: -0.03, high: 0.03, unit: m,
      source: "paper sec. II-C (as reach.bias_x_m); assumed 1 cm per trial"}
-  reach.bias_z_m:
-    {nominal: 0.0, distribution: normal, sigma: 0.004, low: -0.01, high: 0.01, unit: m,
-     source: "paper sec. II-C (as reach.bias_x_m); the table's height is known (iKinGaze), assumed 4 mm"}
   reach.dx_m:
     {nominal: 0.0, distribution: normal, sigma: 0.005, low: -0.015, high: 0.015, unit: m, per: action,
      source: "assumed: each reach of the Cartesian Interface ends within its tolerance and each tracker
@@ -37,9 +37,6 @@ values:
   reach.dy_m:
     {nominal: 0.0, distribution: normal, sigma: 0.005, low: -0.015, high: 0.015, unit: m, per: action,
      source: "assumed (as reach.dx_m): 5 mm per pull"}
-  reach.dz_m:
-    {nominal: 0.0, distribution: normal, sigma: 0.002, low: -0.005, high: 0.005, unit: m, per: action,
-     source: "assumed (as reach.dx_m): 2 mm per pull"}
   pull.speed_scale:
     {nominal: 1.0, distribution: normal, sigma: 0.05, low: 0.85, high: 1.15, unit: "",
      source: "assumed: the Cartesian Interface's trajectory time is honoured within a few percent; 5 %"}

@@ -61,9 +61,15 @@ Calibration (``calibration.mcap`` in the session directory, beside the trials): 
 :data:`MARKER_RADIUS`, the sensor at its centre) on the fingertip. Per point a ``/tracker/pose`` burst
 (:data:`CALIBRATION_SAMPLES` samples at 60 Hz) and then one colour, depth and camera_info frame, between
 ``/afford/trial`` events of phase ``calibration_point`` whose parameters hold ``point_index`` and the marker
-radius; it has ``/tf_static`` and ``/groundtruth/tracker_to_camera`` as the trials do, and
-``/groundtruth/marker`` (geometry_msgs/PointStamped, the marker centre in the camera frame) and
-``/groundtruth/mask`` (the marker) per point.
+radius; it has ``/tf_static``, ``/groundtruth/tracker_to_camera`` and ``/groundtruth/fingertip`` as the trials
+do, and per point ``/groundtruth/marker`` (geometry_msgs/PointStamped, the marker centre in the camera frame)
+and ``/groundtruth/mask`` (the finger and its marker). The marker glows green (emissive, ``MARKER_COLOUR``);
+the finger points at the camera, behind it, so nothing hides it.
+
+The colour images carry the Kinect colour camera's noise (``kinect_colour``), the depth its structured-light
+noise (``kinect_depth``), the tracker its stated accuracy (``tracker``); ``--variability none`` records them
+clean and every draw at its nominal. With ``--image-codec png`` or ``jpeg`` the colour images are
+``sensor_msgs/CompressedImage``; ``--render`` picks the render preset.
 """
 
 from __future__ import annotations

@@ -27,6 +27,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+from afford_data import registry
 from afford_data.errors import EX_SOFTWARE
 
 REPOSITORY = Path(__file__).resolve().parent.parent
@@ -45,6 +46,19 @@ class Case:
 
 
 # --- builders ---------------------------------------------------------------------------------------------
+
+
+MISSING_PART = next(((protocol, part) for part in registry.PARTS for protocol in registry.PROTOCOLS
+                     if protocol not in registry.available(part)), None)
+"""A registered protocol's part that has no module yet (while protocols are being built), or None."""
+
+
+def missing_part_command(directory: Path) -> list[str]:
+    """The verb that needs :data:`MISSING_PART`'s module, on ``directory``."""
+    protocol, part = MISSING_PART or ("", "")
+    return {"recorder": ["record", protocol, "--out", str(directory / "s")],
+            "converters": ["convert", str(directory), "--protocol", protocol, "--out", str(directory / "t.parquet")],
+            "learners": ["learn", protocol, "--out", str(directory / "r")]}[part]
 
 
 def write(directory: Path, name: str, text: str) -> str:
@@ -144,8 +158,8 @@ CASES = [
     Case("learn-without-out", lambda d: ["learn", "ridge2009"], "learn: the following arguments are required: --out"),
     # protocols and options
     Case("unknown-protocol", lambda d: ["record", "nosuch", "--out", str(d / "s")], "unknown protocol 'nosuch'"),
-    Case("unimplemented-part", lambda d: ["learn", "hermans2011", "--out", str(d / "r")],
-         "protocol 'hermans2011' has no learners module yet"),
+    *([Case("unimplemented-part", lambda d: missing_part_command(d), "protocol '{}' has no {} module yet".format(
+        *MISSING_PART))] if MISSING_PART else []),
     Case("convert-unknown-protocol", lambda d: ["convert", str(d), "--protocol", "nope", "--out", str(d / "t.parquet")],
          "unknown protocol 'nope'"),
     Case("unknown-object", lambda d: ["record", "ridge2009", "--out", str(d / "s"), "--objects", "teapot"],

@@ -127,6 +127,10 @@ REGION_AIM: dict[str, tuple[float, float]] = {"top": (0.0, 0.85), "bottom": (0.0
                                               "right": (0.55, 0.5), "centre": (0.0, 0.5)}
 """Each region's aim point as (fraction of the object's half-width seen from the camera, to the right;
 fraction of its height)."""
+WORKSPACE_CENTRE = (0.10, 0.0)
+"""Where the placement's offsets start from (table frame, m): the middle of the table area the camera sees."""
+PUSH_SPEED, WOBBLE_CYCLES = 0.15, 1.0
+"""The push's nominal mean speed (m/s) and sway cycles, which the variability scales."""
 APPROACH, FOLLOW_THROUGH = 0.06, 0.07
 """Nominal distances (m) of the push line's start before the contact and its end after it."""
 FLOOR_CLEARANCE = 0.0015
@@ -432,12 +436,13 @@ def sensor_path(line: PushLine, draw: variability.TrialDraw, timestep: float) ->
     """The sensor's target at each physics step along ``line``: a minimum-jerk profile at the drawn mean
     speed, its time warped by the drawn skew, with a sway across and up that vanishes at both ends."""
     length = float(np.linalg.norm(line.end - line.start))
-    steps = max(2, round(length / draw["push.speed_m_s"] / timestep))
+    steps = max(2, round(length / (PUSH_SPEED * draw["push.speed_scale"]) / timestep))
     tau = np.linspace(0.0, 1.0, steps + 1)
-    warped = tau ** draw["push.peak_skew"]
+    warped = tau ** draw["push.peak_skew_scale"]
     along = warped**3 * (10.0 - 15.0 * warped + 6.0 * warped * warped)
     envelope = np.sin(np.pi * tau)
-    phase = 2 * np.pi * draw["push.wobble_cycles"] * tau + np.deg2rad(draw["push.wobble_phase_deg"])
+    cycles = WOBBLE_CYCLES * draw["push.wobble_cycles_scale"]
+    phase = 2 * np.pi * cycles * tau + np.deg2rad(draw["push.wobble_phase_deg"])
     sway = envelope * np.sin(phase)
     path = (line.start + np.outer(along, line.end - line.start) + np.outer(draw["push.wobble_lateral_m"] * sway,
                                                                             line.right))
@@ -481,8 +486,9 @@ class Push(Episode):
         self.sensing = variability.stream(seed, "sensing")
         self.spec = variability.vary_object(objects.get(object_id, OBJECT_LIBRARY), self.draw)
         self.stage = Stage(StageSpec(), render=render, preset=render_preset(config.render))
-        yaw = np.deg2rad(self.draw["placement.yaw_deg"])
-        start = (self.draw["placement.x"], self.draw["placement.y"], self.spec.rest_height + 0.0005)
+        yaw = np.deg2rad(self.draw["placement.dyaw_deg"])
+        start = (WORKSPACE_CENTRE[0] + self.draw["placement.dx_m"], WORKSPACE_CENTRE[1] + self.draw["placement.dy_m"],
+                 self.spec.rest_height + 0.0005)
         self.start_pose = sapien.Pose(list(start), [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
         self.object = self.stage.add_object(self.spec, self.start_pose)
         self.body = objects.body_of(self.object)

@@ -17,7 +17,7 @@ from recorder import mar2015, objects, ridge2009, variability
 from recorder.scene import placement
 from recorder.session import trial_seed
 
-PROTOCOLS = ("ridge2009", "mar2015")
+PROTOCOLS = ("ridge2009", "mar2015", "ridge2013")
 
 
 @pytest.mark.parametrize("protocol", PROTOCOLS)

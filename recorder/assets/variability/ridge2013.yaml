@@ -1,22 +1,23 @@
 # ridge2013's variability (recorder/variability.py): a human pushes objects placed at random, watched by a
-# Kinect and an electromagnetic tracker. Values are drawn per trial; ``none`` draws every nominal (all objects
-# at the workspace centre, square to the camera, pushed exactly through the region at the nominal speed).
+# Kinect and an electromagnetic tracker. Values are drawn per trial, as offsets and scales of the rig's own
+# nominal (recorder/ridge2013.py); ``none`` draws them at 0 and 1: every object at the workspace centre, square to
+# the camera, pushed exactly through the region at 0.15 m/s.
 values:
-  placement.x:
-    nominal: 0.10
+  placement.dx_m:
+    nominal: 0.0
     distribution: uniform
-    low: -0.02
-    high: 0.22
+    low: -0.12
+    high: 0.12
     unit: m
     source: "paper §IV: objects 'placed at random start locations within the workspace and within view of the Kinect'; bounds: the table area the camera sees whole [assumed]"
-  placement.y:
+  placement.dy_m:
     nominal: 0.0
     distribution: uniform
     low: -0.15
     high: 0.15
     unit: m
-    source: "paper §IV (as placement.x); bounds [assumed]"
-  placement.yaw_deg:
+    source: "paper §IV (as placement.dx_m); bounds [assumed]"
+  placement.dyaw_deg:
     nominal: 0.0
     distribution: uniform
     low: -180.0
@@ -37,15 +38,14 @@ values:
     low: 0.7
     high: 1.4
     source: "assumed: card and plastic on wood, friction varying with the spot on the table and the print"
-  push.speed_m_s:
-    nominal: 0.15
+  push.speed_scale:
+    nominal: 1.0
     distribution: lognormal
     sigma: 0.30
-    low: 0.06
-    high: 0.35
-    unit: m/s
-    source: "assumed: a deliberate hand push, 0.1 to 0.3 m/s on average"
-  push.peak_skew:
+    low: 0.4
+    high: 2.3
+    source: "assumed: a deliberate hand push, 0.1 to 0.3 m/s on average (the rig's 0.15 m/s scaled; 0.06 to 0.35 m/s)"
+  push.peak_skew_scale:
     nominal: 1.0
     distribution: lognormal
     sigma: 0.15
@@ -68,12 +68,12 @@ values:
     high: 0.005
     unit: m
     source: "assumed: the hand slides near the table, less sway up and down than sideways"
-  push.wobble_cycles:
+  push.wobble_cycles_scale:
     nominal: 1.0
     distribution: uniform
     low: 0.5
     high: 1.5
-    source: "assumed: one slow sway over the push"
+    source: "assumed: about one slow sway over the push (the rig's one cycle scaled)"
   push.wobble_phase_deg:
     nominal: 0.0
     distribution: uniform

@@ -6,11 +6,15 @@ One quick ridge2009 run (8 trials); the quick mar2015 run with its online experi
 from __future__ import annotations
 
 import json
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 
 from afford_data import pipeline
@@ -57,7 +61,34 @@ def test_reproduce_ridge2009_quick_from_nothing(tmp_path: Path) -> None:
         assert 0.0 <= metric["mean"] <= 1.0
     assert (out / "report" / "results.md").read_text().strip()
     assert list((out / "report" / "figures").glob("*.png"))
-    assert_published(out / "datasets" / "ridge2009" / "v1", "leave-one-object-out")
+    dataset = out / "datasets" / "ridge2009" / "v1"
+    assert_published(dataset, "leave-one-object-out")
+    assert_regenerates_and_drift_fails(dataset, tmp_path / "drifted", column="effect_distance")
+
+
+def assert_regenerates_and_drift_fails(dataset: Path, drifted: Path, *, column: str) -> None:
+    """``afford doctor --regenerate``: the dataset just published regenerates its trial 0; the same dataset with
+    one published value of trial 0 changed (as a rig that drifted since would give) fails, naming it."""
+    result = afford("doctor", str(dataset), "--regenerate")
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert re.search(r"^ok +regenerates: \S+/00000 recorded and converted again: all \d+ columns agree",
+                     result.stdout, flags=re.MULTILINE), result.stdout
+    shutil.copytree(dataset, drifted)
+    table = pq.read_table(drifted / "features.parquet")
+    values = table.column(column).to_pylist()
+    first = table.column("trial_index").to_pylist().index(0)
+    values[first] *= 1.01
+    pq.write_table(table.set_column(table.schema.get_field_index(column), table.schema.field(column),
+                                    pa.array(values, table.schema.field(column).type)), drifted / "features.parquet")
+    result = afford("doctor", str(drifted), "--regenerate")
+    assert result.returncode == 1
+    assert re.search(rf"^FAIL +regenerates: \S+/00000 differs .*: {column}: published ", result.stdout,
+                     flags=re.MULTILINE), result.stdout
+
+
+def afford(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "afford_data.cli", *args], capture_output=True, text=True,
+                          timeout=1200, check=False)
 
 
 @pytest.mark.slow

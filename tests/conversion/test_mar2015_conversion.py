@@ -25,7 +25,11 @@ TOOL_FEATURES = MAR2015.view_columns("tool")
 
 @pytest.fixture(scope="module")
 def session(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return recorder.record_session(tmp_path_factory.mktemp("mar2015") / "quick", quick=True, seed=11)
+    # The clean rig: these tests pin the converter against the ground truth there. With --variability paper a
+    # hook/right trial of this seed catches the cube at +3 cm and carries it up to the rest pose, out of view,
+    # and the converter refuses the trial ("no pixel of the cube's colour"; docs/variability.md).
+    return recorder.record_session(tmp_path_factory.mktemp("mar2015") / "quick", quick=True, seed=11,
+                                   variability="none")
 
 
 @pytest.fixture(scope="module")

@@ -65,7 +65,7 @@ def test_one_row_per_trial_with_the_schema_columns(table: Any) -> None:
     frame = table.table.to_pandas()
     assert table.table.schema.names == MAR2015.arrow_schema().names
     assert sorted(frame["tool_pose"]) == sorted(f"{t}/{p}" for t, p in recorder.QUICK.tool_poses)
-    assert list(frame["sample_id"]) == [f"quick/{i:05d}" for i in range(recorder.QUICK.trials)]
+    assert list(frame["sample_id"]) == [f"mar2015-s11/{i:05d}" for i in range(recorder.QUICK.trials)]
     assert np.isfinite(frame[TOOL_FEATURES + EFFECTS].to_numpy()).all()
 
 

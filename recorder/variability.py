@@ -23,12 +23,13 @@ from __future__ import annotations
 import argparse
 import zlib
 from dataclasses import dataclass, fields, replace
-from functools import cache
+from functools import cache, lru_cache
 from importlib import resources
 from typing import Any, Literal
 
 import numpy as np
 import yaml
+from scipy.special import ndtri
 
 from afford_data.errors import InputError
 from recorder.objects import ObjectSpec
@@ -307,16 +308,35 @@ _LEVELS_OUT = 4096
 def noisy_colour(image: np.ndarray, rng: np.random.Generator, spec: ColourSpec) -> np.ndarray:
     """``image`` (uint8, (H, W, 3) RGB or (H, W) mono) as the camera of ``spec`` would read it: light scaled by
     the exposure and white-balance gains, then shot noise (Poisson, drawn in its Gaussian form: above a few
-    electrons they agree) and read noise, in electrons of a ``full_well_e`` pixel, re-encoded with ``gamma``."""
-    to_linear = ((np.arange(256, dtype=np.float32) / 255.0) ** spec.gamma).astype(np.float32)
-    electrons = to_linear[image] * np.float32(spec.full_well_e * spec.exposure)
-    if image.ndim == 3:
-        electrons *= np.asarray(spec.white_balance, dtype=np.float32)
-    sigma = np.sqrt(electrons + np.float32(spec.read_noise_e**2))
-    electrons += sigma * rng.standard_normal(image.shape, dtype=np.float32)
-    levels = np.clip(electrons * np.float32((_LEVELS_OUT - 1) / spec.full_well_e), 0, _LEVELS_OUT - 1)
+    electrons they agree) and read noise, in electrons of a ``full_well_e`` pixel, re-encoded with ``gamma``.
+
+    The output pixel depends only on the input value, its channel and the noise draw, so the whole chain is one
+    table lookup per pixel (:func:`_colour_table`), indexed by the pixel and one random byte: the byte picks one
+    of 256 equally likely quantiles of the standard normal (scaled to unit variance; the tails are cut at
+    2.9 sigma). Drawing floats and computing per pixel cost 3x more, a third of a recorded frame at 640x480."""
+    channels = 3 if image.ndim == 3 else 1
+    table = _colour_table(spec, channels)
+    draw = np.frombuffer(rng.bytes(image.size), dtype=np.uint8).reshape(image.shape)
+    index = (image.astype(np.uint32) << 8) | draw
+    if channels == 3:
+        index += np.arange(3, dtype=np.uint32) << 16
+    return table[index]
+
+
+_NORMAL_QUANTILES = ndtri((np.arange(256) + 0.5) / 256)
+_NORMAL_QUANTILES /= _NORMAL_QUANTILES.std()
+
+
+@lru_cache(maxsize=8)  # one per camera and trial exposure; a session's cameras reuse theirs
+def _colour_table(spec: ColourSpec, channels: int) -> np.ndarray:
+    """The output value of every (channel, input value, noise quantile), flat: ``[c << 16 | value << 8 | q]``."""
+    gains = spec.exposure * (np.asarray(spec.white_balance, dtype=np.float64) if channels == 3 else np.ones(1))
+    electrons = ((np.arange(256) / 255.0) ** spec.gamma)[None, :] * spec.full_well_e * gains[:, None]
+    sigma = np.sqrt(electrons + spec.read_noise_e**2)
+    light = electrons[:, :, None] + sigma[:, :, None] * _NORMAL_QUANTILES[None, None, :]
+    levels = np.clip(light * ((_LEVELS_OUT - 1) / spec.full_well_e), 0, _LEVELS_OUT - 1)
     encode = np.round(255.0 * (np.arange(_LEVELS_OUT) / (_LEVELS_OUT - 1)) ** (1.0 / spec.gamma)).astype(np.uint8)
-    return encode[(levels + 0.5).astype(np.int32)]
+    return encode[(levels + 0.5).astype(np.int32)].ravel()
 
 
 def stereo_depth(depth_m: np.ndarray, rng: np.random.Generator, spec: StereoSpec) -> np.ndarray:

@@ -107,8 +107,9 @@ OBJECT_LIBRARY = "ridge2013_objects.yaml"
 OBJECTS = ("book", "marshmallow_box", "cookie_packet", "biscuit_box", "yoghurt_bottle")
 REGIONS = ("top", "bottom", "left", "right", "centre")
 LABELS = ("left_rotation", "right_rotation", "forward_translation", "forward_topple")
-QUICK_REPRODUCTION: dict[str, Any] = {}
-"""Options a quick reproduction needs beyond ``--quick`` (none: every object once is enough to run it)."""
+QUICK_REPRODUCTION: dict[str, Any] = {"pushes": 3}
+"""Options a quick reproduction needs beyond ``--quick``: the learner's 10-fold cross-validation needs at least
+ten pushes (three per object: 15)."""
 FRAMES = {"camera": "camera_color_optical_frame", "tracker": "tracker_source", "table": "table"}
 CAMERA_EYE, CAMERA_TARGET, CAMERA_FOVX_DEG = (-0.55, 0.0, 0.65), (0.10, 0.0, 0.0), 57.0
 TRACKER_SOURCE, TRACKER_YAW_DEG = (-0.50, -0.45, 0.0), 40.0

@@ -66,6 +66,19 @@ def test_reproduce_ridge2009_quick_from_nothing(tmp_path: Path) -> None:
     assert_regenerates_and_drift_fails(dataset, tmp_path / "drifted", column="effect_distance")
 
 
+def test_reproduce_ridge2013_quick_from_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "ridge2013"
+    results = reproduce("ridge2013", out)
+    assert results["protocol"] == "ridge2013"
+    assert_metrics(results, {"class_discovery", "prediction_svm_full", "prediction_svm_reduced",
+                             "prediction_sslvq_frc_10ep_full", "prediction_grlvq_10ep_full"})
+    dataset = out / "datasets" / "ridge2013" / "v1"
+    assert_published(dataset, "kfold10x10")
+    assert "--quick --pushes 3" in (dataset / "README.md").read_text()
+    result = afford("doctor", str(dataset), "--regenerate")  # trial 0 and the session's calibration again
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+
+
 def assert_regenerates_and_drift_fails(dataset: Path, drifted: Path, *, column: str) -> None:
     """``afford doctor --regenerate``: the dataset just published regenerates its trial 0; the same dataset with
     one published value of trial 0 changed (as a rig that drifted since would give) fails, naming it."""

@@ -1,7 +1,8 @@
 """Regeneration of published versions: trial 0 recorded and converted again from the data card's command.
 
-The end-to-end check of the mechanism on a freshly published quick dataset is in tests/test_reproduce.py (it
-reuses that test's reproduction); here are the comparison rule and the published versions themselves.
+The end-to-end check of the mechanism on a freshly published quick dataset, and of a drift it must catch, is in
+tests/test_reproduce.py (it reuses that test's reproduction); here are the comparison rule and the latest
+published version of each protocol, whose drift fails the default test run.
 """
 
 from __future__ import annotations
@@ -40,10 +41,9 @@ def _latest_versions() -> list[tuple[str, str]]:
             if protocol.is_dir() and datasets.versions(protocol.name)]
 
 
-@pytest.mark.slow  # one full-size trial per protocol; the default path checks the mechanism in test_reproduce
-@pytest.mark.parametrize("protocol, version", [
-    pytest.param(*key, marks=pytest.mark.xfail(reason=DRIFTED[key], strict=True)) if key in DRIFTED else key
-    for key in _latest_versions()])
+@pytest.mark.parametrize("protocol, version", [  # a drifted version is slow to confirm and known: marked slow
+    pytest.param(*key, marks=[pytest.mark.slow, pytest.mark.xfail(reason=DRIFTED[key], strict=True)])
+    if key in DRIFTED else key for key in _latest_versions()])
 def test_the_latest_published_version_regenerates_its_first_trial(protocol: str, version: str) -> None:
     result = regenerate_first_trial(datasets.default_root() / protocol / version)
     assert result.compared > 10

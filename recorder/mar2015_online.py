@@ -33,15 +33,16 @@ def session_seed(seed: int, tool_pose: str) -> int:
 
 def plan(table: Any, *, seed: int = 0, quick: bool = False, rig: Mapping[str, Any] | None = None,
          trials: int | None = None) -> OnlinePlan:
-    """One session per tool-pose of the dataset ``table``, in order of first appearance, on the rig of the
-    recorder config ``rig`` (None: the default rig, or the quick one with ``quick``)."""
+    """One session per tool-pose of the dataset ``table``, sorted (so the report's order does not depend on which
+    trials a dataset lost), on the rig of the recorder config ``rig`` (None: the default rig, or the quick one
+    with ``quick``)."""
     n_trials = trials if trials is not None else QUICK_TRIALS_PER_POSE if quick else TRIALS_PER_POSE
     if n_trials < 1:
         raise InputError(f"trials per tool-pose must be at least 1, got {n_trials}")
     rig_options = {} if rig is None else _rig_options(rig)
     config = mar2015.make_config(quick=quick, trials_per_pose=n_trials, **rig_options)
     pairs = zip(table.column("tool").tolist(), table.column("pose").tolist(), strict=True)
-    tool_poses = list(dict.fromkeys(pairs))
+    tool_poses = sorted(set(pairs))
     seeds = {f"{tool}/{pose}": session_seed(seed, f"{tool}/{pose}") for tool, pose in tool_poses}
     sessions = {f"{tool}-{pose}": {"seed": seeds[f"{tool}/{pose}"], "tools": tool, "poses": pose,
                                    "trials_per_pose": n_trials, **rig_options} for tool, pose in tool_poses}

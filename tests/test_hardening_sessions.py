@@ -21,8 +21,9 @@ from afford_data.integrity import verify_recording
 from afford_data.reader import open_bag
 from recorder.session import LOCK_FILE
 
-SMALL = ["--quick", "--resolution", "64x48", "--time-limit", "1"]
-"""Quick ridge2009 trials of about 120 KB that record in seconds once SAPIEN is up."""
+SMALL = ["--quick", "--resolution", "64x48", "--time-limit", "1", "--variability", "none"]
+"""Quick ridge2009 trials of about 120 KB that record in seconds once SAPIEN is up (the clean rig: image noise
+compresses badly and would make them 350 KB, more than the small disk below holds)."""
 
 
 def record_command(out: Path, objects: str, *extra: str) -> list[str]:

@@ -1,9 +1,9 @@
 """mar2015: the tool-pulling experiment of Mar, Tikhanoff, Metta & Natale (ICRA 2015), sections II-A to II-C.
 
 A hand holds one of seven tools of a tool set (:mod:`recorder.tools`, ``--tool-set``): ``ours`` (``stick``,
-``hook``, ``crook``, ``double_hook``, ``rake``, ``fork``, ``blade``; the default, datasets v1) or ``paper``
-(the authors' simulated ``flatTop``, ``Stick``, ``Lstick``, ``hoe``, ``rake``, ``hook``, ``hoe2`` with their
-grasp and 5 cm, 1 kg cube), in one of three grasps (``left``, ``front``, ``right``): 21 tool-poses. The
+``hook``, ``crook``, ``double_hook``, ``rake``, ``fork``, ``blade``; datasets v1) or ``paper`` (the default
+since datasets v2: the authors' simulated ``flatTop``, ``Stick``, ``Lstick``, ``hoe``, ``rake``, ``hook``,
+``hoe2`` with their grasp and 5 cm, 1 kg cube), in one of three grasps (``left``, ``front``, ``right``): 21 tool-poses. The
 hand and its tool are one dynamic body driven with finite stiffness (:mod:`recorder.hand`); the robot's eye
 is a camera in its head at the near edge of the table. A trial is one affordance vector:
 
@@ -51,8 +51,9 @@ the eleven offsets (m), the cube's size and home (table frame), the behind and d
 speed, the trial's grasp turn (``grasp_turn_deg``, also in ``hand`` → ``tooltip``) and the image size;
 the events of a pull add ``pull`` (0 … 10) and ``offset_m``.
 
-Default session: 7 tools × 3 poses × 20 trials = 420 trials, interleaved (trial ``i`` is tool-pose
-``i mod 21``, tool-major). ``--quick``: ``stick``, ``hook`` and ``rake`` in all three poses once, 320×240.
+Default session: 7 tools × 3 poses × 27 trials = 567 trials, the paper's 567 affordance vectors, interleaved
+(trial ``i`` is tool-pose ``i mod 21``, tool-major; v1 had 20 per tool-pose). ``--quick``: ``Stick``, ``hook``
+and ``rake`` (``ours``: ``stick``, ``hook``, ``rake``) in all three poses once, 320×240.
 Two noises vary the trials beyond the view pose and the cube's placement: ``--tracker-noise`` (sigma of
 the aimed-at cube position, default 2 mm) and ``--grasp-turn`` (sigma of how far each hand-over turns the
 tool about its handle, default 0°: the paper's simulator fixes the grasp; the tooltip stays put either way).
@@ -105,7 +106,7 @@ from recorder.variability import (
 PROTOCOL = "mar2015"
 OFFSETS_M: tuple[float, ...] = tuple(round(cm / 100.0, 2) for cm in range(-5, 6))
 """The eleven lateral approach offsets of a trial (m; + is to the robot's left)."""
-TOOL_NAMES: tuple[str, ...] = tuple(tools.TOOLS)
+TOOL_NAMES: tuple[str, ...] = tuple(tools.TOOL_SETS[tools.DEFAULT_TOOL_SET].tools)
 POSE_NAMES: tuple[str, ...] = tuple(tools.POSES)
 QUICK_TOOLS = tools.TOOL_SETS[tools.DEFAULT_TOOL_SET].quick
 CUBE_HOME = (0.0, 0.0)
@@ -143,7 +144,7 @@ class Config:
 
     tools: tuple[str, ...] = TOOL_NAMES
     poses: tuple[str, ...] = POSE_NAMES
-    trials_per_pose: int = 20
+    trials_per_pose: int = 27
     resolution: tuple[int, int] = (640, 480)
     pull_speed: float = 0.15
     compression: str = "zstd"
@@ -228,12 +229,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                                             for s in tools.TOOL_SETS.values()) + ")")
     group.add_argument("--tool-set", metavar="NAME",
                        help="paper: the authors' seven simulated tools, their grasp and their 5 cm, 1 kg cube; "
-                            f"ours: our own seven (default {tools.DEFAULT_TOOL_SET}: datasets v1 were recorded "
-                            "with it; the default switches to paper when v2 is cut)")
+                            f"ours: our own seven, with which datasets v1 were recorded (default {tools.DEFAULT_TOOL_SET})")
     group.add_argument("--poses", metavar="NAMES",
                        help=f"comma-separated grasps (default all: {','.join(tools.POSES)})")
     group.add_argument("--trials-per-pose", type=int, metavar="N",
-                       help="trials (affordance vectors) per tool-pose (default 20, --quick 1)")
+                       help="trials (affordance vectors) per tool-pose (default 27: the paper's 567 vectors; --quick 1)")
     group.add_argument("--resolution", metavar="WxH", help="eye image size (default 640x480, --quick 320x240)")
     group.add_argument("--pull-speed", type=float, metavar="M/S", help="drag speed in m/s (default 0.15)")
     group.add_argument("--grasp-turn", type=float, metavar="DEG",

@@ -292,8 +292,8 @@ TOOL_SETS: MappingProxyType[str, ToolSet] = MappingProxyType({s.name: s for s in
             tip_height_m=0.05, tip_drop=0.5, approach_height_m=0.05, tool_friction=(1.0, 1.0),
             cube=CubeSpec(0.05, 1.0, 1.0, 1.0, 0.0, (0.0, 1.0, 0.0))),
 )})
-"""The tool sets of ``--tool-set``; ``ours`` is the default until datasets v2 are cut."""
-DEFAULT_TOOL_SET = "ours"
+"""The tool sets of ``--tool-set``; ``paper`` is the default since datasets v2 (v1 was recorded with ``ours``)."""
+DEFAULT_TOOL_SET = "paper"
 
 
 def tool_set(name: str) -> ToolSet:

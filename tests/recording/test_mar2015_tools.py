@@ -42,7 +42,8 @@ def bounds(boxes: tuple[tools.Box, ...]) -> tuple[np.ndarray, np.ndarray]:
 
 def test_the_paper_set_is_the_seven_tools_of_the_spec() -> None:
     assert tuple(PAPER.tools) == ("flatTop", "Stick", "Lstick", "hoe", "rake", "hook", "hoe2")
-    assert tools.DEFAULT_TOOL_SET == "ours" and mar2015.DEFAULT.tool_set == "ours"
+    assert tools.DEFAULT_TOOL_SET == "paper" and mar2015.DEFAULT.tool_set == "paper"
+    assert mar2015.DEFAULT.tools == tuple(PAPER.tools) and mar2015.DEFAULT.trials == 567
 
 
 @pytest.mark.parametrize("name", list(SPEC_BOXES))

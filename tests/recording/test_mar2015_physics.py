@@ -1,5 +1,6 @@
-"""Physics of the mar2015 pulls without rendering (about 0.15 s a pull): what each tool-pose does to the cube,
-the hand pushing it through contact, and the closed-loop pull's contract."""
+"""Physics of the mar2015 pulls of our own tools (`--tool-set ours`, datasets v1) without rendering (about 0.15 s
+a pull): what each tool-pose does to the cube, the hand pushing it through contact, and the closed-loop pull's
+contract."""
 
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ from afford_data.errors import InputError
 from recorder import mar2015, tools
 from recorder.hand import Hand
 
-RIG = replace(mar2015.DEFAULT, variability="none")
-"""The clean rig: these tests pin its mechanics (what the variability draws is test_variability.py's)."""
+RIG = mar2015.make_config(tool_set="ours", variability="none")
+"""The clean rig of our own tools (datasets v1): these tests pin its mechanics (what the variability draws is
+test_variability.py's; the paper's tool set is test_mar2015_tools.py's)."""
 CAUGHT, MISSED = 0.15, 0.05
 """A caught cube comes most of the 20 cm drag; a missed one hardly moves."""
 
@@ -123,7 +125,7 @@ def test_every_tool_has_a_handle_and_a_description() -> None:
 
 
 @pytest.mark.parametrize(("tool", "pose", "offset", "message"), [
-    ("hammer", "left", 0.0, "unknown tool 'hammer'; known tools: stick, hook"),
+    ("hammer", "left", 0.0, "unknown tool 'hammer'; known tools: flatTop, Stick, Lstick"),  # the default: paper
     ("hook", "up", 0.0, "unknown pose 'up'; known poses: left, front, right"),
     ("hook", "left", 0.2, "the approach offset must be between -0.10 and 0.10 m"),
 ])

@@ -132,7 +132,9 @@ def test_the_tool_set_is_recorded_in_the_config_and_chooses_the_tools() -> None:
     assert PAPER_CONFIG.to_json()["tool_set"] == "paper" and PAPER_CONFIG.tools == tuple(PAPER.tools)
     assert mar2015.Config.from_json(PAPER_CONFIG.to_json()) == PAPER_CONFIG
     assert mar2015.make_config(quick=True, tool_set="paper").tools == ("Stick", "hook", "rake")
-    assert mar2015.make_config(quick=True).tools == ("stick", "hook", "rake")
+    assert mar2015.make_config(quick=True).tools == ("Stick", "hook", "rake")  # the default set: paper
+    assert mar2015.make_config(quick=True, tool_set="ours").tools == ("stick", "hook", "rake")
+    assert mar2015.make_config(tool_set="ours").tools == tuple(tools.TOOLS)
     with pytest.raises(InputError, match=r"unknown tool 'crook'; known tools: flatTop, .* \(tool set paper\)"):
         mar2015.make_config(tool_set="paper", tools="hook,crook")
     with pytest.raises(InputError, match="unknown tool set 'icub'; known tool sets: ours, paper"):

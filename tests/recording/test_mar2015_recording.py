@@ -20,7 +20,8 @@ from recorder import mar2015, tools
 from recorder.scene import EPOCH_NS
 from recorder.tools import UnknownToolPose
 
-OPTIONS: dict[str, Any] = {"quick": True, "tools": "hook,stick", "poses": "left", "seed": 4}
+OPTIONS: dict[str, Any] = {"quick": True, "tools": "hook,Stick", "poses": "left", "seed": 4}
+"""Two tools of the default tool set (``paper``; our own tools' physics is test_mar2015_physics.py's)."""
 TOPICS = {
     "/afford/trial": "afford_msgs/msg/TrialEvent",
     "/tf_static": "tf2_msgs/msg/TFMessage",
@@ -33,6 +34,9 @@ TOPICS = {
     "/groundtruth/camera/left/mask": "sensor_msgs/msg/Image",
 }
 PULL_PHASES = ["pre_capture", "action_start", "action_end", "post_capture"]
+CAUGHT = 0.12
+"""A caught cube comes most of the 20 cm drag (m; the paper's hook carries it 13 to 15 cm here); a tool that
+comes down on it tips it over, about its 5 cm edge."""
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +62,7 @@ def test_the_session_holds_one_trial_per_tool_pose(session: Path) -> None:
     state = json.loads((session / "session.json").read_text())
     assert state["protocol"] == "mar2015" and state["seed"] == 4 and state["trials_planned"] == 2
     assert [(t["tool"], t["pose"], t["images"]) for t in state["trials"]] == [("hook", "left", 23),
-                                                                              ("stick", "left", 23)]
+                                                                              ("Stick", "left", 23)]
 
 
 def test_every_trial_opens_in_anyreader_with_the_documented_topics(session: Path) -> None:
@@ -75,9 +79,9 @@ def test_events_mark_the_tool_view_and_eleven_pulls_with_their_parameters(trials
         assert {(e.protocol, e.trial_index, e.action, e.object_id) for e in events} == {("mar2015", index, "pull",
                                                                                          "cube")}
         parameters = json.loads(events[0].parameters_json)
-        assert parameters["tool"] == ("hook", "stick")[index] and parameters["pose"] == "left"
+        assert parameters["tool"] == ("hook", "Stick")[index] and parameters["pose"] == "left"
         assert parameters["offsets_m"] == [round(cm / 100, 2) for cm in range(-5, 6)]
-        assert parameters["cube"]["size"] == tools.TOOL_SETS["ours"].cube.size and parameters["tool_set"] == "ours"
+        assert parameters["cube"]["size"] == tools.TOOL_SETS["paper"].cube.size and parameters["tool_set"] == "paper"
         pulls = [json.loads(e.parameters_json) for e in events if e.phase == "pre_capture"]
         assert [(p["pull"], p["offset_m"]) for p in pulls] == list(enumerate(parameters["offsets_m"]))
 
@@ -125,14 +129,14 @@ def test_the_cube_is_dragged_not_teleported_and_put_back(trials: list[dict]) -> 
     for start, end in zip(starts, ends, strict=True):
         during = np.array([p for t, p in track if start <= t <= end])
         assert np.linalg.norm(np.diff(during, axis=0), axis=1).max() < 0.02
-        pulled += np.linalg.norm(during[-1] - during[0]) > 0.15
+        pulled += np.linalg.norm(during[-1] - during[0]) > CAUGHT
     assert pulled >= 5, "the left hook catches the cube from at least half the offsets"
     homes = np.array([p for t, p in track if t in set(starts)])
     assert np.ptp(homes, axis=0).max() < 0.03, "the cube is put back near its home before every pull"
 
 
 @pytest.mark.parametrize(("options", "error", "message"), [
-    ({"tools": "hook,hammer"}, UnknownToolPose, "unknown tool 'hammer'; known tools: stick, hook, crook"),
+    ({"tools": "hook,hammer"}, UnknownToolPose, "unknown tool 'hammer'; known tools: flatTop, Stick, Lstick"),
     ({"poses": "left,up"}, UnknownToolPose, "unknown pose 'up'; known poses: left, front, right"),
     ({"tools": "hook,hook"}, InputError, "--tools lists a name twice"),
     ({"trials_per_pose": 0}, InputError, "--trials-per-pose must be at least 1"),

@@ -111,7 +111,7 @@ def quick_note(results: dict[str, Any]) -> str:
     return (f"Quick run (`--quick`): {rows} trials of {poses} tool-poses; the prediction split tests "
             f"{tested} trial(s), about {tested / max(1, poses):.2g} per tool-pose; {config['n_rounds']} discovery "
             f"rounds and at most {config['max_rounds']} {config['n_points']} × {config['n_points']} grid rounds. "
-            "A smoke test of the pipeline, not a reproduction of Table I (420 trials, 1000 rounds).")
+            "A smoke test of the pipeline, not a reproduction of Table I (567 trials, 1000 rounds).")
 
 
 def report(results: dict[str, Any], figures_: dict[str, str], titles: dict[str, str]) -> str:

@@ -1,6 +1,7 @@
-"""The mar2015 converter on a quick session recorded once per module (stick, hook and rake in all three
-grasps): displacements within 1 cm of the simulator's truth, effect vectors that tell a hook from a stick,
-tool blobs that lie on the tool, no use of ground truth, and bad input as one clear line."""
+"""The mar2015 converter on a quick session recorded once per module (the default tool set, the paper's: Stick,
+hook and rake in all three grasps): displacements within 1 cm of the simulator's truth, effect vectors that
+tell a hook from a stick, tool blobs that lie on the tool, no use of ground truth, and bad input as one clear
+line."""
 
 from __future__ import annotations
 
@@ -21,13 +22,16 @@ from recorder import mar2015 as recorder
 
 EFFECTS = MAR2015.view_columns("effect")
 TOOL_FEATURES = MAR2015.view_columns("tool")
+CAUGHT = 0.12
+"""A caught cube comes most of the 20 cm drag (m); a tipped one about its 5 cm edge."""
 
 
 @pytest.fixture(scope="module")
 def session(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    # The clean rig: these tests pin the converter against the ground truth there. With --variability paper a
-    # hook/right trial of this seed catches the cube at +3 cm and carries it up to the rest pose, out of view,
-    # and the converter refuses the trial ("no pixel of the cube's colour"; docs/variability.md).
+    # The clean rig: these tests pin the converter against the ground truth there. With --variability paper
+    # the nine trials of this seed convert too (effects within 2 mm of the truth); with our own tools
+    # (--tool-set ours) a hook/right trial then carries the cube up out of view and is refused
+    # (docs/variability.md).
     return recorder.record_session(tmp_path_factory.mktemp("mar2015") / "quick", quick=True, seed=11,
                                    variability="none")
 
@@ -86,13 +90,15 @@ def test_displacements_are_within_a_centimetre_of_the_truth(analyses: list) -> N
 
 
 def test_a_hook_and_a_stick_have_different_effect_vectors(table: Any) -> None:
+    # The paper's tools come down on the 5 cm cube (the tooltip starts 5 - |offset|/2 cm above the table): a
+    # part that lands on it tips it over towards the robot, about its edge (about 5 cm a tip); only an effector
+    # that reaches behind it drags it most of the 20 cm. The Stick has none: on the clean rig it never drags it.
     hook = np.array([row_of(table, "hook", "left")[c] for c in EFFECTS])
-    stick = np.array([row_of(table, "stick", "left")[c] for c in EFFECTS])
+    stick = np.array([row_of(table, "Stick", "left")[c] for c in EFFECTS])
     right = np.array([row_of(table, "hook", "right")[c] for c in EFFECTS])
-    assert np.abs(hook - stick).sum() > 0.5
-    assert hook[:3].min() > 0.15 > stick[:3].max(), "the left hook catches the cube from its right"
-    assert right[-3:].min() > 0.15 > hook[-3:].max(), "the right hook catches it from its left"
-    assert stick[5] > 0.15, "a centred stick drags the cube"
+    assert hook[:2].min() > CAUGHT > stick.max(), "the left hook catches the cube from its right, the Stick never"
+    assert right[-3:].min() > CAUGHT > hook[-3:].max(), "the right hook catches it from its left"
+    assert 0.03 < stick[5] < CAUGHT, "a centred Stick lands on the cube and tips it over"
 
 
 def test_tool_features_tell_the_tool_poses_apart(table: Any) -> None:
@@ -110,7 +116,12 @@ def test_the_tool_blob_lies_on_the_tool(session: Path, analyses: list) -> None:
         with open_bag(path) as bag:
             image = next(pixels for t, pixels in bag.images("/camera/left/image_raw") if t == view_time)
         red, _, blue = np.moveaxis(image.astype(int), -1, 0)
-        tool = hand_and_tool & (blue > red + 60)  # the truth mask holds the fist too; the paint is blue
+        rows, cols = np.indices(blue.shape)
+        tip, hand = analysis.tool.tooltip_px, analysis.tool.hand_px
+        tip_side = (cols - hand[0]) * (tip[0] - hand[0]) + (rows - hand[1]) * (tip[1] - hand[1]) > 0
+        # The truth mask holds the fist too; the paint is blue. The paper's grips reach past the hand, where the
+        # fist hides where they join the shaft: the blob grown from the tooltip is the tool on the tooltip's side.
+        tool = hand_and_tool & (blue > red + 60) & tip_side
         blob = analysis.tool.mask
         assert (blob & hand_and_tool).sum() / blob.sum() > 0.97
         assert (blob & tool).sum() / tool.sum() > 0.95

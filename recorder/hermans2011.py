@@ -9,12 +9,14 @@ paper's procedure: "zooming, so that all objects are viewed at the same magnific
 issues"); then it takes one picture. Where the object is comes from an overhead tracker (the paper's overhead
 camera), with its error. One trial is one object instance; the default session views all 59 instances, the
 images of each category spread over its instances (:func:`paper_views`): 375 images, 55 to 67 a category.
-Of the behaviour trials, push and traverse can be tried physically (:func:`try_behaviour`, physics only, with
-their success criteria); none is recorded or labelled yet, and the robot has no gripper yet.
+A behaviour session (``--behaviours``, :mod:`recorder.hermans2011_behaviours`) instead tries the paper's
+seven behaviours on every instance from each of :data:`APPROACHES_DEG`, one trial an attempt: the affordance
+ground truth, found by trying.
 
 The robot (one articulation): a 45.5 × 38.1 × 23.7 cm base of 9 kg on two 19.5 cm wheels 33 cm apart and a
 frictionless rear caster (the Pioneer 3-DX datasheet), a pan link and a tilt link carrying the camera, whose
-lens is 0.33 m above the floor. Pan ±100° at up to 90°/s, tilt 30° down to 90° up at up to 70°/s, horizontal
+lens is 0.33 m above the floor, and the Pioneer 2-DOF gripper at its front (paddles opening to 21.5 cm on a 5 cm
+lift, :class:`Pioneer`). Pan ±100° at up to 90°/s, tilt 30° down to 90° up at up to 70°/s, horizontal
 field of view 47.5° to 3° (the Canon VC-C4 datasheet); 768 × 480 pixels.
 
 Topics, frames and rates (physics at 60 Hz; state topics at 30 Hz for the whole trial; the camera's poses
@@ -30,7 +32,7 @@ in its optical frame ``camera_color_optical``; types without the ``/msg/`` of th
 | ``/camera/pose`` | geometry_msgs/PoseStamped | with each picture | optical frame in ``world`` |
 | ``/ptz/state`` | sensor_msgs/JointState | 30 Hz and with each picture | ``pan``, ``tilt`` (rad, tilt > 0 looks |
 | | | | down), ``fov`` (horizontal field of view, rad) |
-| ``/joint_states`` | sensor_msgs/JointState | 30 Hz | the wheels, pan and tilt joints |
+| ``/joint_states`` | sensor_msgs/JointState | 30 Hz | :attr:`Pioneer.JOINTS` (m or rad) |
 | ``/odom`` | nav_msgs/Odometry | 30 Hz | ``base_link`` in ``world`` |
 | ``/groundtruth/objects`` | afford_msgs/ObjectState | 30 Hz and with each picture | pose and twist in ``world`` |
 | ``/groundtruth/camera/color/mask`` | sensor_msgs/Image mono8 | with each picture | 255 on the object |
@@ -91,7 +93,9 @@ BASE_SIZE = (0.455, 0.381, 0.237)
 BASE_MASS = 9.0
 WHEEL_RADIUS, WHEEL_WIDTH, WHEEL_TRACK = 0.0975, 0.047, 0.330
 GROUND_CLEARANCE = 0.045
-CASTER_RADIUS, CASTER_X = 0.0375, -0.17
+CASTER_RADIUS, CASTER_X, CASTER_TRAIL = 0.0375, -0.17, 0.02
+ROBOT_COLLISION_BIT = 1
+"""The robot's shapes share this bit of PhysX's ignore group (the caster sits inside the chassis' box)."""
 BASE_COM_X = -0.05
 """The centre of mass behind the axle, so the base rests on its caster (the battery bay is at the back)."""
 PAN_MOUNT = (0.13, 0.0, 0.27)
@@ -117,6 +121,26 @@ ARRIVED_M, FACING_RAD = 0.03, np.deg2rad(1.5)
 SETTLE_S, DRIVE_LIMIT_S, AIM_LIMIT_S = 0.3, 40.0, 4.0
 WHEEL_DAMPING, WHEEL_FORCE = 200.0, 40.0
 PTZ_STIFFNESS, PTZ_DAMPING = 400.0, 40.0
+# The Pioneer 2-DOF gripper (Adept MobileRobots manual): two paddles on a lift at the front of the base,
+# opening to 21.5 cm, the lift raising them about 5 cm. Masses, forces and speeds are assumed.
+GRIPPER_OPENING = 0.215
+"""Between the paddles' inner faces, fully open (m)."""
+FINGER_TRAVEL = 0.1
+"""How far each paddle closes (m): closed, their inner faces stand 1.5 cm apart."""
+LIFT_TRAVEL = 0.05
+PADDLE_SIZE = (0.16, 0.015, 0.08)
+"""Length (forward), thickness and height of a paddle (m)."""
+PADDLE_CLEARANCE = 0.004
+"""The paddles' and the back plate's lower edge above the floor with the lift down."""
+BACK_PLATE_SIZE = (0.02, 0.26, 0.095)
+"""The gripper's back plate across the front of the base (the bumper of the behaviours)."""
+GRIPPER_MASS, PADDLE_MASS = 0.4, 0.1
+LIFT_STIFFNESS, LIFT_DAMPING, LIFT_FORCE = 3000.0, 300.0, 40.0
+"""The lift's position drive; 40 N holds the gripper and up to about 3.5 kg."""
+GRIP_STIFFNESS, GRIP_DAMPING, GRIP_FORCE = 1500.0, 60.0, 15.0
+"""Each paddle's position drive: it squeezes with at most 15 N."""
+LIFT_SPEED, FINGER_SPEED = 0.05, 0.1
+"""Setpoint rates of the lift and of each paddle (m/s)."""
 AMBIENT = (0.45, 0.45, 0.45)
 """A lab's ceiling lights fill in more than the table-top rigs' ambient (assumed)."""
 ROOM_HALF_SIZE, ROOM_HEIGHT, WALL_COLOUR = 6.0, 2.5, (0.78, 0.77, 0.74)
@@ -127,10 +151,20 @@ START_DISTANCE = 2.3
 """The robot starts this far from the object, short of the first viewpoint's bearing."""
 
 
+BEHAVIOURS = ("push", "shove", "grasp", "lift", "drag", "carry", "traverse")
+"""The paper's seven behaviours (section VI-A), tried physically in a behaviour session
+(:mod:`recorder.hermans2011_behaviours`)."""
+APPROACHES_DEG = (0.0, 90.0, 180.0)
+"""Approach directions of every behaviour in the object's frame (0: along its +x, hitting its -x face; 90
+meets its side; 180 its other end): an affordance holds only if every one succeeds (the paper counts one that
+succeeds only from a constrained pose as absent). 270 would mirror 90 on these left-right symmetric objects."""
+
+
 @dataclass(frozen=True)
 class Config:
     """What a session varies: the instances (one trial each), views per instance (0: the paper's plan), the
-    picture size, the render preset, how pictures are stored and the variability (``none`` or ``paper``)."""
+    picture size, the render preset, how pictures are stored and the variability (``none`` or ``paper``).
+    ``behaviours``: a behaviour session instead, one trial per attempt (:meth:`attempt`), physics only."""
 
     instances: tuple[str, ...] = ()
     """Instance ids; empty: all of them, the categories in turn (:func:`all_instances`)."""
@@ -140,6 +174,7 @@ class Config:
     render: str = DEFAULT_RENDER
     image_codec: str = "raw"
     variability: str = DEFAULT_LEVEL
+    behaviours: bool = False
 
     @property
     def instance_ids(self) -> tuple[str, ...]:
@@ -148,8 +183,17 @@ class Config:
 
     @property
     def trials(self) -> int:
-        """Trials in the session: one an instance."""
+        """Trials in the session: one an instance, or one an attempt (instance × behaviour × approach)."""
+        if self.behaviours:
+            return len(self.instance_ids) * len(BEHAVIOURS) * len(APPROACHES_DEG)
         return len(self.instance_ids)
+
+    def attempt(self, index: int) -> tuple[str, str, float]:
+        """(instance, behaviour, approach in degrees) of trial ``index`` of a behaviour session: instance by
+        instance, each behaviour from every approach in turn."""
+        rest, approach = divmod(index, len(APPROACHES_DEG))
+        instance, behaviour = divmod(rest, len(BEHAVIOURS))
+        return self.instance_ids[instance], BEHAVIOURS[behaviour], APPROACHES_DEG[approach]
 
     def views_of(self, instance_id: str) -> int:
         """Views of ``instance_id``: ``views``, or the paper's plan for it."""
@@ -157,8 +201,8 @@ class Config:
 
     @property
     def images(self) -> int:
-        """Pictures in the session."""
-        return sum(self.views_of(i) for i in self.instance_ids)
+        """Pictures in the session (none in a behaviour session)."""
+        return 0 if self.behaviours else sum(self.views_of(i) for i in self.instance_ids)
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-able dict (the form stored in session.json and passed to trials)."""
@@ -222,11 +266,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--resolution", metavar="WxH", help="picture size (default 768x480, --quick 384x240)")
     add_render_arguments(group)
     add_variability_argument(group)
+    group.add_argument("--behaviours", action="store_true", default=None,
+                       help="record the behaviour session instead: every instance tried with the seven behaviours "
+                            "from each approach, one trial an attempt (physics only, no pictures)")
 
 
 def make_config(*, quick: bool = False, instances: str | Sequence[str] | None = None, views: int | None = None,
                 resolution: str | tuple[int, int] | None = None, render: str | None = None,
-                image_codec: str | None = None, variability: str | None = None) -> Config:
+                image_codec: str | None = None, variability: str | None = None,
+                behaviours: bool | None = None) -> Config:
     """The session config from the protocol options (None = the default, or the --quick default)."""
     config = QUICK if quick else DEFAULT
     changes: dict[str, Any] = {}
@@ -241,7 +289,8 @@ def make_config(*, quick: bool = False, instances: str | Sequence[str] | None = 
         changes["views"] = int(views)
     if resolution is not None:
         changes["resolution"] = parse_resolution(resolution) if isinstance(resolution, str) else tuple(resolution)
-    for key, value in (("render", render), ("image_codec", image_codec), ("variability", variability)):
+    for key, value in (("render", render), ("image_codec", image_codec), ("variability", variability),
+                       ("behaviours", behaviours)):
         if value is not None:
             changes[key] = value
     return replace(config, **changes).validate()
@@ -276,14 +325,17 @@ _X_TO_Z = [0.7071067811865476, 0.0, -0.7071067811865476, 0.0]
 
 
 class Pioneer:
-    """The mobile robot at ``(x, y, yaw)`` on ``stage``'s floor: a differential-drive base whose wheels are
-    velocity-driven joints, and a PTZ head (pan, tilt joints; the zoom is the camera's field of view).
+    """The mobile robot at ``(x, y, yaw)`` on ``stage``'s floor, one articulation: a differential-drive base
+    whose wheels are velocity-driven joints, a PTZ head (pan, tilt joints; the zoom is the camera's field of
+    view) and the two-DOF pinch-and-lift gripper at its front (a prismatic ``lift`` carrying the back plate and
+    two prismatic paddles, ``left_finger`` and ``right_finger``, each closing by up to :data:`FINGER_TRAVEL`).
 
     :meth:`drive_to` plans a path of waypoints ending at a pose facing a point; :meth:`point` sets the head's
-    targets; both are played by :meth:`update` before every physics step (rate-limited like the real ones).
+    targets, :meth:`grip` the gripper's; all are played by :meth:`update` before every physics step
+    (rate-limited like the real ones).
     """
 
-    JOINTS = ("left_wheel", "right_wheel", "pan", "tilt")
+    JOINTS = ("left_wheel", "right_wheel", "pan", "tilt", "lift", "left_finger", "right_finger")
 
     def __init__(self, stage: Stage, x: float, y: float, yaw: float, *, fov_deg: float) -> None:
         self._stage = stage
@@ -291,7 +343,6 @@ class Pioneer:
         render = stage.render
         chassis = sapien.physx.PhysxMaterial(0.3, 0.3, 0.0)
         tyre = sapien.physx.PhysxMaterial(1.0, 0.9, 0.0)
-        slick = sapien.physx.PhysxMaterial(0.0, 0.0, 0.0)
         base = builder.create_link_builder()
         base.set_name(FRAMES["base"])
         length, width, height = BASE_SIZE
@@ -299,15 +350,12 @@ class Pioneer:
         body = sapien.Pose([0.0, 0.0, GROUND_CLEARANCE + body_height / 2])
         inner = width / 2 - WHEEL_WIDTH - 0.01
         base.add_box_collision(body, half_size=[length / 2, inner, body_height / 2], material=chassis, density=0.0)
-        base.add_sphere_collision(sapien.Pose([CASTER_X, 0.0, CASTER_RADIUS]), radius=CASTER_RADIUS, material=slick,
-                                  density=0.0)
         if render:
             red = sapien.render.RenderMaterial(base_color=[0.55, 0.05, 0.04, 1.0], roughness=0.5, specular=0.4)
             black = sapien.render.RenderMaterial(base_color=[0.05, 0.05, 0.05, 1.0], roughness=0.8)
             base.add_box_visual(body, half_size=[length / 2, inner, body_height / 2], material=red)
             base.add_box_visual(sapien.Pose([0.0, 0.0, height + 0.004]),
                                 half_size=[length / 2 - 0.02, width / 2 - 0.02, 0.004], material=black)
-            base.add_sphere_visual(sapien.Pose([CASTER_X, 0.0, CASTER_RADIUS]), radius=CASTER_RADIUS, material=black)
             base.add_box_visual(sapien.Pose([PAN_MOUNT[0], 0.0, (height + PAN_MOUNT[2]) / 2]),
                                 half_size=[0.03, 0.03, (PAN_MOUNT[2] - height) / 2], material=black)
         for side, sign in (("left", 1.0), ("right", -1.0)):
@@ -323,6 +371,24 @@ class Pioneer:
             if render:
                 wheel.add_cylinder_visual(axle, radius=WHEEL_RADIUS, half_length=WHEEL_WIDTH / 2, material=black)
             wheel.set_mass_and_inertia(1.2, sapien.Pose(), [0.006, 0.0033, 0.0033])
+        # The rear caster swivels about a vertical axis ahead of its axle (its trail), so its wheel rolls
+        # wherever the base goes: a wheel rolls over a towel's edge where a skidding one would shove it.
+        swivel = builder.create_link_builder(base)
+        swivel.set_name("caster_swivel_link")
+        swivel.set_joint_name("caster_swivel")
+        swivel.set_joint_properties("revolute_unwrapped", [[-np.inf, np.inf]],
+                                    sapien.Pose([CASTER_X + CASTER_TRAIL, 0.0, CASTER_RADIUS], _X_TO_Z),
+                                    sapien.Pose(q=_X_TO_Z))
+        swivel.set_mass_and_inertia(0.05, sapien.Pose(), [1e-5, 1e-5, 1e-5])
+        caster = builder.create_link_builder(swivel)
+        caster.set_name("caster_link")
+        caster.set_joint_name("caster_wheel")
+        caster.set_joint_properties("revolute_unwrapped", [[-np.inf, np.inf]],
+                                    sapien.Pose([-CASTER_TRAIL, 0.0, 0.0], _X_TO_Y), sapien.Pose(q=_X_TO_Y))
+        caster.add_sphere_collision(sapien.Pose(), radius=CASTER_RADIUS, material=tyre, density=0.0)
+        if render:
+            caster.add_sphere_visual(sapien.Pose(), radius=CASTER_RADIUS, material=black)
+        caster.set_mass_and_inertia(0.1, sapien.Pose(), [6e-5, 6e-5, 6e-5])
         pan = builder.create_link_builder(base)
         pan.set_name("pan_link")
         pan.set_joint_name("pan")
@@ -339,17 +405,24 @@ class Pioneer:
             white = sapien.render.RenderMaterial(base_color=[0.85, 0.85, 0.82, 1.0], roughness=0.4, specular=0.4)
             pan.add_box_visual(sapien.Pose([0.0, 0.0, 0.025]), half_size=[0.05, 0.05, 0.025], material=white)
             tilt.add_box_visual(sapien.Pose([-0.005, 0.0, 0.0]), half_size=[0.035, 0.04, 0.035], material=white)
+        self._add_gripper(builder, base, render)
         base.set_mass_and_inertia(BASE_MASS, sapien.Pose([BASE_COM_X, 0.0, 0.12]), [0.15, 0.2, 0.3])
         builder.set_initial_pose(sapien.Pose([x, y, 0.0005], _yaw_quaternion(yaw)))
         self.articulation = builder.build(fix_root_link=False)
         self.articulation.name = "pioneer"
         self.articulation.sleep_threshold = 0.0  # a sleeping articulation ignores its drives' slow targets
+        for link in self.articulation.links:  # one rigid assembly: its parts never collide with each other
+            for shape in link.collision_shapes:
+                shape.set_collision_groups([1, 1, ROBOT_COLLISION_BIT, 0])
         joints = {joint.name: joint for joint in self.articulation.active_joints}
         self.joints = [joints[name] for name in self.JOINTS]
         for wheel in self.joints[:2]:
             wheel.set_drive_property(0.0, WHEEL_DAMPING, WHEEL_FORCE)
-        for head in self.joints[2:]:
+        for head in self.joints[2:4]:
             head.set_drive_property(PTZ_STIFFNESS, PTZ_DAMPING)
+        self.joints[4].set_drive_property(LIFT_STIFFNESS, LIFT_DAMPING, LIFT_FORCE)
+        for finger in self.joints[5:]:
+            finger.set_drive_property(GRIP_STIFFNESS, GRIP_DAMPING, GRIP_FORCE)
         self.links = {link.name: link for link in self.articulation.links}
         names = [joint.name for joint in self.articulation.active_joints]
         self._order = [names.index(name) for name in self.JOINTS]
@@ -361,7 +434,43 @@ class Pioneer:
         self._face: np.ndarray | None = None
         self._speed = DRIVE_SPEED
         self._head_target[2] = self.fov
+        self._reverse = False
+        self._gripper_target = np.zeros(2)  # lift (m up), each paddle's closing (m)
+        self._gripper = np.zeros(2)
         stage.before_step.append(self.update)
+
+    @staticmethod
+    def _add_gripper(builder: Any, base: Any, render: bool) -> None:
+        """The lift link (the back plate) on a vertical prismatic joint at the base's front, and a paddle on
+        each side closing along y; rubber pads."""
+        pad = sapien.physx.PhysxMaterial(1.0, 0.9, 0.0)
+        grey = sapien.render.RenderMaterial(base_color=[0.2, 0.2, 0.22, 1.0], roughness=0.6) if render else None
+        lift = builder.create_link_builder(base)
+        lift.set_name("gripper_link")
+        lift.set_joint_name("lift")
+        lift.set_joint_properties("prismatic", [[0.0, LIFT_TRAVEL]], sapien.Pose([BASE_SIZE[0] / 2, 0.0, 0.0],
+                                                                                 _X_TO_Z), sapien.Pose(q=_X_TO_Z))
+        plate_x, plate_y, plate_z = BACK_PLATE_SIZE
+        plate = sapien.Pose([0.005 + plate_x / 2, 0.0, PADDLE_CLEARANCE + plate_z / 2])
+        lift.add_box_collision(plate, half_size=[plate_x / 2, plate_y / 2, plate_z / 2], material=pad, density=0.0)
+        if grey is not None:
+            lift.add_box_visual(plate, half_size=[plate_x / 2, plate_y / 2, plate_z / 2], material=grey)
+        lift.set_mass_and_inertia(GRIPPER_MASS, plate, [3e-3, 4e-4, 3e-3])
+        length, thickness, height = PADDLE_SIZE
+        for side, sign in (("left", 1.0), ("right", -1.0)):
+            paddle = builder.create_link_builder(lift)
+            paddle.set_name(f"{side}_paddle_link")
+            paddle.set_joint_name(f"{side}_finger")
+            inward = [0.7071067811865476, 0.0, 0.0, -sign * 0.7071067811865476]  # joint x along -sign·y
+            centre = [0.005 + plate_x + length / 2, sign * (GRIPPER_OPENING + thickness) / 2,
+                      PADDLE_CLEARANCE + height / 2]
+            paddle.set_joint_properties("prismatic", [[0.0, FINGER_TRAVEL]], sapien.Pose(centre, inward),
+                                        sapien.Pose(q=inward))
+            paddle.add_box_collision(sapien.Pose(), half_size=[length / 2, thickness / 2, height / 2], material=pad,
+                                     density=0.0)
+            if grey is not None:
+                paddle.add_box_visual(sapien.Pose(), half_size=[length / 2, thickness / 2, height / 2], material=grey)
+            paddle.set_mass_and_inertia(PADDLE_MASS, sapien.Pose(), [7e-5, 2.6e-4, 2.1e-4])
 
     # --- state
 
@@ -395,12 +504,31 @@ class Pioneer:
 
     # --- commands
 
-    def drive_to(self, path: list[np.ndarray], face: np.ndarray | None = None, *, speed: float = DRIVE_SPEED) -> None:
-        """Drive through the (x, y) waypoints of ``path`` at up to ``speed`` (m/s), then turn to face ``face``
-        (when given)."""
+    def drive_to(self, path: list[np.ndarray], face: np.ndarray | None = None, *, speed: float = DRIVE_SPEED,
+                 reverse: bool = False) -> None:
+        """Drive through the (x, y) waypoints of ``path`` at up to ``speed`` (m/s), backwards when ``reverse``,
+        then turn to face ``face`` (when given)."""
         self._path = [np.asarray(p, dtype=np.float64) for p in path]
         self._face = None if face is None else np.asarray(face, dtype=np.float64)[:2]
         self._speed = speed
+        self._reverse = reverse
+
+    def grip(self, *, lift: float, close: float) -> None:
+        """Move the lift to ``lift`` metres up and close each paddle by ``close`` metres (clipped to their
+        travel); a paddle that meets something squeezes it with its drive's force limit."""
+        self._gripper_target = np.array([np.clip(lift, 0.0, LIFT_TRAVEL), np.clip(close, 0.0, FINGER_TRAVEL)])
+
+    @property
+    def gripper(self) -> tuple[float, float]:
+        """(lift height, opening between the paddles' inner faces) now, metres."""
+        qpos = self.articulation.qpos
+        return (float(qpos[self._order[4]]),
+                GRIPPER_OPENING - float(qpos[self._order[5]]) - float(qpos[self._order[6]]))
+
+    @property
+    def gripper_links(self) -> tuple[sapien.physx.PhysxArticulationLinkComponent, ...]:
+        """The back plate and the two paddles."""
+        return tuple(self.links[name] for name in ("gripper_link", "left_paddle_link", "right_paddle_link"))
 
     @property
     def arrived(self) -> bool:
@@ -431,26 +559,33 @@ class Pioneer:
         self.joints[2].set_drive_target(float(self._head[0]))
         self.joints[3].set_drive_target(float(self._head[1]))
         self.fov = float(self._head[2])
+        rates = np.array([LIFT_SPEED, FINGER_SPEED]) * dt
+        self._gripper += np.clip(self._gripper_target - self._gripper, -rates, rates)
+        self.joints[4].set_drive_target(float(self._gripper[0]))
+        for finger in self.joints[5:]:
+            finger.set_drive_target(float(self._gripper[1]))
         forward, turn = self._base_command()
         for joint, sign in ((self.joints[0], -1.0), (self.joints[1], 1.0)):
             joint.set_drive_velocity_target((forward + sign * turn * WHEEL_TRACK / 2) / WHEEL_RADIUS)
 
     def _base_command(self) -> tuple[float, float]:
         """(forward m/s, turn rad/s) of a unicycle controller: turn on the spot towards the waypoint when far
-        off its heading, else drive and steer; at the end turn on the spot to face the point."""
+        off its heading, else drive and steer; at the end turn on the spot to face the point. Reversing, the
+        rear leads (the forward speed is negated)."""
         x, y, yaw = self.planar
+        lead, sign = (_wrap(yaw + np.pi), -1.0) if self._reverse else (yaw, 1.0)
         while self._path:
             offset = self._path[0] - (x, y)
             distance = float(np.hypot(*offset))
             if distance < ARRIVED_M or (len(self._path) > 1 and distance < LOOKAHEAD_M):
                 self._path.pop(0)
                 continue
-            error = _wrap(float(np.arctan2(offset[1], offset[0])) - yaw)
+            error = _wrap(float(np.arctan2(offset[1], offset[0])) - lead)
             turn = float(np.clip(3.0 * error, -TURN_SPEED, TURN_SPEED))
             if abs(error) > np.deg2rad(45.0):
                 return 0.0, turn
             ramp = distance if len(self._path) == 1 else 1.0
-            return float(min(self._speed, 1.5 * ramp) * np.cos(error)), turn
+            return sign * float(min(self._speed, 1.5 * ramp) * np.cos(error)), turn
         if self._face is not None:
             error = _wrap(float(np.arctan2(self._face[1] - y, self._face[0] - x)) - yaw)
             if abs(error) < FACING_RAD and abs(float(self.articulation.qvel[self._order[0]])) < 0.05:
@@ -462,7 +597,7 @@ class Pioneer:
     # --- messages
 
     def joint_state(self, time_ns: int) -> Any:
-        """``sensor_msgs/msg/JointState`` of the wheels, pan and tilt."""
+        """``sensor_msgs/msg/JointState`` of the wheels, pan, tilt and the gripper's lift and paddles."""
         return messages.joint_state(time_ns, list(self.JOINTS), self.articulation.qpos[self._order],
                                     self.articulation.qvel[self._order])
 
@@ -560,6 +695,11 @@ class Viewing(Episode):
         self.view = -1
         self.phase = "trial_start"
 
+    @property
+    def action(self) -> str:
+        """The action of ``/afford/trial``: ``view`` once the first view began."""
+        return "view" if self.view >= 0 else ""
+
     def parameters(self) -> dict[str, Any]:
         """The trial's parameters for ``/afford/trial``."""
         instance = self.instance
@@ -639,124 +779,61 @@ class Viewing(Episode):
         self.camera.capture()
 
 
-# --- behaviours (tried physically; not yet recorded or labelled) -------------------------------------
-
-BEHAVIOURS = ("push", "traverse")
-"""The behaviours tried so far (the paper's seven: push, shove, grasp, lift, drag, carry, traverse)."""
-APPROACHES_DEG = (0.0, 90.0, 180.0, 270.0)
-"""Approach directions in the object's frame: an affordance holds only if every one succeeds (the paper
-counts one that succeeds only from a constrained pose as absent)."""
-TRY_APPROACH_M, PUSH_TRAVEL_M, TRAVERSE_BEYOND_M = 0.8, 0.4, 0.6
-"""The bumper starts this far from the object's centre; a push ends with the base's centre this far past
-it, a traverse with its rear this far past it."""
-TRY_SPEED, TRY_LIMIT_S, TRY_SETTLE_S = 0.3, 20.0, 1.0
-PUSHED_M, TOPPLED_FRACTION, TIPPED_DEG = 0.15, 0.25, 25.0
-
-
-@dataclass(frozen=True)
-class Attempt:
-    """One try of a behaviour on an instance from one approach, its outcome and what decided it."""
-
-    instance: str
-    behaviour: str
-    approach_deg: float
-    success: bool
-    measures: dict[str, float | bool]
-
-
-def try_behaviour(instance_id: str, behaviour: str, approach_deg: float) -> Attempt:
-    """Try ``behaviour`` on ``instance_id`` (lying at the origin, square to the world) from ``approach_deg``,
-    physics only. Success criteria: ``push``: the base drives through the object's centre and the object
-    moves on ahead of the bumper (at least :data:`PUSHED_M`, within the bumper's width) without toppling (its
-    centre keeps its height within :data:`TOPPLED_FRACTION` of the object's); ``traverse``: the base drives
-    over it, reaching its goal past it with the object behind its rear and the base never tipping beyond
-    :data:`TIPPED_DEG`."""
-    if behaviour not in BEHAVIOURS:
-        raise InputError(f"behaviour must be one of {', '.join(BEHAVIOURS)}, got {behaviour!r}")
-    instance = objects.get(instance_id)
-    stage = Stage(StageSpec(timestep=TIMESTEP, table=False), render=False)
-    entity = objects.build(stage.scene, instance, sapien.Pose([0.0, 0.0, 0.0005]), render=False)
-    heading = float(np.deg2rad(approach_deg))
-    along, across = np.array([np.cos(heading), np.sin(heading)]), np.array([-np.sin(heading), np.cos(heading)])
-    half = BASE_SIZE[0] / 2
-    start = -along * (TRY_APPROACH_M + half)
-    robot = Pioneer(stage, float(start[0]), float(start[1]), heading, fov_deg=FOV_LIMITS_DEG[1])
-    goal = along * (PUSH_TRAVEL_M if behaviour == "push" else TRAVERSE_BEYOND_M + half)
-    robot.drive_to([goal], speed=TRY_SPEED)
-    centre_height = (instance.bounds[0, 2] + instance.bounds[1, 2]) / 2
-    tipped = 0.0
-    for _ in range(stage.steps_for(TRY_LIMIT_S)):
-        stage.step()
-        tipped = max(tipped, _tilt_deg(robot.base_pose))
-        if robot.arrived:
-            break
-    for _ in range(stage.steps_for(TRY_SETTLE_S)):
-        stage.step()
-    pose = entity.pose
-    moved = float(pose.p[:2] @ along)
-    measures: dict[str, float | bool] = {
-        "object_along_m": round(moved, 4), "object_across_m": round(float(pose.p[:2] @ across), 4),
-        "object_centre_drop_m": round(float(centre_height - (pose * sapien.Pose((instance.bounds[0]
-                                                                                 + instance.bounds[1]) / 2)).p[2]), 4),
-        "base_along_m": round(float(robot.base_pose.p[:2] @ along), 4), "base_tipped_deg": round(tipped, 2),
-        "arrived": robot.arrived}
-    if behaviour == "push":
-        success = (moved >= PUSHED_M and abs(float(measures["object_across_m"])) < BASE_SIZE[1] / 2
-                   and abs(float(measures["object_centre_drop_m"])) < TOPPLED_FRACTION * instance.bounds[1, 2])
-    else:
-        success = (robot.arrived and moved < float(measures["base_along_m"]) - half and tipped < TIPPED_DEG)
-    return Attempt(instance_id, behaviour, float(approach_deg), bool(success), measures)
-
-
-def _tilt_deg(pose: sapien.Pose) -> float:
-    """How far ``pose``'s z axis leans from the vertical, in degrees."""
-    up = pose.to_transformation_matrix()[2, 2]
-    return float(np.rad2deg(np.arccos(np.clip(up, -1.0, 1.0))))
-
-
 # --- recording ---------------------------------------------------------------------------------------
 
 
-class McapLog:
-    """The observer that writes one instance's views to MCAP along the topic table above."""
+class StateLog:
+    """The observer that writes a trial's events (``/afford/trial``, the episode's parameters on each) and
+    the robot's and the object's state at :data:`STATE_RATE` to MCAP: what a viewing and a behaviour attempt
+    share. The episode has ``stage``, ``robot``, ``instance``, ``object``, ``body``, ``action`` and
+    ``parameters()``."""
 
-    def __init__(self, writer: RecordingWriter, task: TrialTask, viewing: Viewing) -> None:
+    def __init__(self, writer: RecordingWriter, task: TrialTask, episode: Any) -> None:
         self.writer = writer
         self.task = task
-        self.instance_id = viewing.instance.id
-        self.parameters = json.dumps(viewing.parameters(), sort_keys=True)
-        self.state_every = round(1.0 / viewing.stage.spec.timestep) // STATE_RATE
-        self.codec = viewing.config.image_codec
-        self.colour = viewing.model.sensor("camera")
-        self.images = 0
+        self.instance_id = episode.instance.id
+        self.state_every = round(1.0 / episode.stage.spec.timestep) // STATE_RATE
 
-    def event(self, viewing: Viewing, phase: str) -> None:
-        now = viewing.stage.time_ns
+    def event(self, episode: Any, phase: str) -> None:
+        now = episode.stage.time_ns
         self.writer.write("/afford/trial", messages.trial_event(
             now, protocol=PROTOCOL, session=self.task.session, trial_index=self.task.index, phase=phase,
-            object_id=self.instance_id, action="view" if viewing.view >= 0 else "",
-            seed=self.task.seed, parameters_json=self.parameters), now)
-        if phase == "pre_capture":
-            self._picture(viewing, now)
+            object_id=self.instance_id, action=episode.action, seed=self.task.seed,
+            parameters_json=json.dumps(episode.parameters(), sort_keys=True)), now)
 
-    def stepped(self, viewing: Viewing) -> None:
-        if viewing.stage.steps % self.state_every == 0:
-            self._state(viewing, viewing.stage.time_ns)
+    def stepped(self, episode: Any) -> None:
+        if episode.stage.steps % self.state_every == 0:
+            self._state(episode, episode.stage.time_ns)
 
-    def _state(self, viewing: Viewing, now: int) -> None:
-        robot, write = viewing.robot, self.writer.write
+    def _state(self, episode: Any, now: int) -> None:
+        robot, write = episode.robot, self.writer.write
         write("/odom", robot.odometry(now), now)
         write("/joint_states", robot.joint_state(now), now)
         write("/ptz/state", robot.ptz_state(now), now)
-        write("/groundtruth/objects", self._object_state(viewing, now), now)
+        write("/groundtruth/objects", self._object_state(episode, now), now)
 
-    def _object_state(self, viewing: Viewing, now: int) -> Any:
-        pose, body = viewing.object.pose, viewing.body
+    def _object_state(self, episode: Any, now: int) -> Any:
+        pose, body = episode.object.pose, episode.body
         return messages.msg_class("afford_msgs/msg/ObjectState")(
             header=messages.header(now, FRAMES["world"]), object_id=self.instance_id,
             pose=messages.pose(pose.p, pose.q),
             twist=messages.msg_class("geometry_msgs/msg/Twist")(linear=_vector3(body.linear_velocity),
                                                                 angular=_vector3(body.angular_velocity)))
+
+
+class McapLog(StateLog):
+    """The observer that writes one instance's views to MCAP along the topic table above."""
+
+    def __init__(self, writer: RecordingWriter, task: TrialTask, viewing: Viewing) -> None:
+        super().__init__(writer, task, viewing)
+        self.codec = viewing.config.image_codec
+        self.colour = viewing.model.sensor("camera")
+        self.images = 0
+
+    def event(self, viewing: Viewing, phase: str) -> None:
+        super().event(viewing, phase)
+        if phase == "pre_capture":
+            self._picture(viewing, viewing.stage.time_ns)
 
     def _picture(self, viewing: Viewing, now: int) -> None:
         viewing.capture()
@@ -778,8 +855,13 @@ class McapLog:
 
 
 def record_trial(task: TrialTask) -> dict[str, Any]:
-    """Record trial ``task.index`` (one instance's views) to ``task.path``; returns its summary."""
+    """Record trial ``task.index`` (one instance's views, or in a behaviour session one attempt:
+    :func:`recorder.hermans2011_behaviours.record_attempt`) to ``task.path``; returns its summary."""
     config = Config.from_json(dict(task.config))
+    if config.behaviours:
+        from recorder.hermans2011_behaviours import record_attempt  # it builds on this module
+
+        return record_attempt(task, config)
     instance_id = config.instance_ids[task.index]
     viewing = Viewing(config, instance_id, task.seed, session_seed=task.session_seed, index=task.index)
     metadata = {**task.metadata(), "render": render_preset(config.render).metadata()}

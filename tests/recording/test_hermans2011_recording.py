@@ -130,16 +130,6 @@ def test_default_and_quick_configs() -> None:
     assert hermans2011.QUICK_REPRODUCTION == {}
 
 
-def test_push_moves_a_box_on_ahead_of_the_bumper_and_the_base_cannot_drive_over_it() -> None:
-    pushed = hermans2011.try_behaviour("box_01", "push", 0.0)
-    assert pushed.success and pushed.measures["object_along_m"] >= hermans2011.PUSHED_M
-    assert abs(pushed.measures["object_centre_drop_m"]) < 0.01  # slid, not toppled
-    driven_over = hermans2011.try_behaviour("box_01", "traverse", 90.0)
-    assert not driven_over.success and driven_over.measures["object_along_m"] > driven_over.measures["base_along_m"]
-    with pytest.raises(InputError, match="behaviour must be one of push, traverse"):
-        hermans2011.try_behaviour("box_01", "juggle", 0.0)
-
-
 @pytest.mark.parametrize(("options", "fragment"), [
     ({"instances": "ball_01,teapot"}, "unknown hermans2011 object 'teapot'"),
     ({"instances": "ball_01,ball_01"}, "lists an instance twice"),

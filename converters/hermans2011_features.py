@@ -1,0 +1,327 @@
+"""hermans2011 image features (paper §IV-A, spec §5): Leung–Malik texton responses, the LAB colour histogram,
+dense SIFT, and the bag-of-words vocabularies that turn texton responses and SIFT descriptors into histograms.
+
+The LAB histogram depends on the image alone and goes into the feature table. Texton and SIFT histograms
+depend on a vocabulary learned by k-means on the *training* images of a split, so they are part of the split's
+fitted state: :func:`extract` computes an image's vocabulary-free descriptors once (:class:`ImageDescriptors`,
+cached by :class:`DescriptorCache`), and :class:`VisualVocabulary` (a scikit-learn transformer) is fitted on
+the training images' descriptors and maps any image to its two histograms. :func:`fold_histograms` is the one
+call a learner makes per split.
+
+Hand-written, as no library provides them: the Leung–Malik bank (Leung & Malik, IJCV 2001; the equations of
+Varma & Zisserman's ``makeLMfilters.m``) and the dense-SIFT keypoint grid (OpenCV computes the descriptors).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import io
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from sklearn.base import BaseEstimator, TransformerMixin, clone
+from sklearn.cluster import MiniBatchKMeans
+from sklearn.utils.validation import check_is_fitted, check_random_state
+from threadpoolctl import threadpool_limits
+
+from afford_data.provenance import write_atomic
+
+LAB_BINS = (12, 6, 6)
+N_TEXTONS = 256
+N_SIFT_WORDS = 512
+LM_SUPPORT = 49
+LM_ORIENTATIONS = 6
+LM_DERIVATIVE_SCALES = tuple(np.sqrt(2.0) ** k for k in (1, 2, 3))
+LM_BLOB_SCALES = tuple(np.sqrt(2.0) ** k for k in (1, 2, 3, 4))
+LM_ELONGATION = 3.0
+
+
+@dataclass(frozen=True)
+class FeatureParams:
+    """The parameters of the image features (the converter's and the learner's; in their provenance)."""
+
+    texton_stride: int = 6
+    """Texton responses are kept on a grid of every ``texton_stride``-th pixel in x and y: the histogram is of
+    those pixels (a regular sample; every pixel of a 768 × 480 image would be 17 MB of responses to cache)."""
+    sift_step: int = 8
+    """Dense-SIFT grid spacing in pixels (paper: 8)."""
+    sift_sizes: tuple[float, ...] = (8.0, 12.0, 16.0, 24.0)
+    """Keypoint diameters of the four scales (paper: four scales; their sizes are not given)."""
+    max_fit_descriptors: int = 50_000
+    """k-means samples at most this many descriptors of the training images per vocabulary."""
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready parameters."""
+        return dataclasses.asdict(self)
+
+
+PARAMS = FeatureParams()
+
+
+# --- the Leung–Malik filter bank ----------------------------------------------------------------------------
+
+
+def _gauss1d(sigma: float, x: np.ndarray, order: int) -> np.ndarray:
+    """A 1-D Gaussian of standard deviation ``sigma`` at ``x``, or its first or second derivative."""
+    variance = sigma * sigma
+    g = np.exp(-x * x / (2 * variance)) / np.sqrt(2 * np.pi * variance)
+    if order == 1:
+        return -g * x / variance
+    if order == 2:
+        return g * (x * x - variance) / (variance * variance)
+    return g
+
+
+def _zero_mean_unit_l1(f: np.ndarray) -> np.ndarray:
+    f = f - f.mean()
+    return f / np.abs(f).sum()
+
+
+def lm_filter_bank(support: int = LM_SUPPORT) -> np.ndarray:
+    """The 48 Leung–Malik filters, (48, support, support) float32, in ``makeLMfilters`` order: first Gaussian
+    derivatives at 3 scales × 6 orientations (scale-major), then second derivatives likewise, then 8 Laplacians of
+    Gaussian (σ and 3σ for σ = √2 … 4) and 4 Gaussians (σ = √2 … 4).
+
+    Orientation ``k`` (angle θ = kπ/6, measured from the image's x axis towards its rows): the filter is
+    elongated (σ along it ``LM_ELONGATION`` × the σ across) along (cos θ, sin θ) in (column, row) coordinates
+    and differentiates across it, so it responds most to an edge or bar running at θ. Derivative filters and
+    LoGs are zero-mean with unit L1 norm; Gaussians sum to 1 (``makeLMfilters`` also subtracts their mean,
+    which would make them band-pass filters)."""
+    half = (support - 1) / 2
+    cols, rows = np.meshgrid(np.arange(support) - half, np.arange(support) - half)
+    filters = []
+    for order in (1, 2):
+        for sigma in LM_DERIVATIVE_SCALES:
+            for k in range(LM_ORIENTATIONS):
+                theta = np.pi * k / LM_ORIENTATIONS
+                along = cols * np.cos(theta) + rows * np.sin(theta)
+                across = -cols * np.sin(theta) + rows * np.cos(theta)
+                filters.append(_zero_mean_unit_l1(_gauss1d(LM_ELONGATION * sigma, along, 0)
+                                                  * _gauss1d(sigma, across, order)))
+    radius2 = cols * cols + rows * rows
+    for sigma in (*LM_BLOB_SCALES, *(3 * s for s in LM_BLOB_SCALES)):
+        log = (radius2 - 2 * sigma * sigma) / sigma**4 * np.exp(-radius2 / (2 * sigma * sigma))
+        filters.append(_zero_mean_unit_l1(log))
+    for sigma in LM_BLOB_SCALES:
+        gaussian = np.exp(-radius2 / (2 * sigma * sigma))
+        filters.append(gaussian / gaussian.sum())
+    return np.stack(filters).astype(np.float32)
+
+
+LM_BANK = lm_filter_bank()
+
+
+def filter_responses(gray: np.ndarray, bank: np.ndarray = LM_BANK) -> np.ndarray:
+    """The bank's responses at every pixel of ``gray`` (H, W), (H, W, n_filters) float32: the image is first
+    made zero-mean and unit-variance (exposure and white balance change between views), borders reflected.
+    ``cv2.filter2D`` correlates (a convolution with the flipped filter: the same magnitudes) and switches to a
+    DFT for kernels this large."""
+    image = np.asarray(gray, dtype=np.float32)
+    image = (image - image.mean()) / max(float(image.std()), 1e-6)
+    return np.stack([cv2.filter2D(image, cv2.CV_32F, f, borderType=cv2.BORDER_REFLECT) for f in bank], axis=-1)
+
+
+# --- colour and SIFT ---------------------------------------------------------------------------------------
+
+
+def lab_histogram(rgb: np.ndarray, bins: tuple[int, int, int] = LAB_BINS) -> np.ndarray:
+    """The L1-normalised LAB colour histogram of the whole image (``rgb`` (H, W, 3) uint8), L-major
+    (index = (l·6 + a)·6 + b): OpenCV's 8-bit Lab (L·255/100, a + 128, b + 128), each channel in equal bins of
+    [0, 256), so L over [0, 100] and a, b over [−128, 127]."""
+    lab = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2LAB)
+    hist = cv2.calcHist([lab], [0, 1, 2], None, list(bins), [0, 256, 0, 256, 0, 256]).astype(np.float64).ravel()
+    return hist / hist.sum()
+
+
+_SIFT = cv2.SIFT_create()
+
+
+def dense_sift(gray: np.ndarray, step: int = PARAMS.sift_step,
+               sizes: Sequence[float] = PARAMS.sift_sizes) -> np.ndarray:
+    """SIFT descriptors (n, 128) uint8 on a regular grid: every ``step`` pixels in x and y, at each keypoint
+    size in ``sizes``, the grid inset by half the largest size so every patch lies inside the image; orientation
+    fixed at 0 (dense SIFT is not rotation-normalised). OpenCV's descriptor values are integers 0–255."""
+    image = np.ascontiguousarray(gray, dtype=np.uint8)
+    margin = max(sizes) / 2
+    height, width = image.shape
+    xs = np.arange(margin, width - margin + 1e-9, step)
+    ys = np.arange(margin, height - margin + 1e-9, step)
+    keypoints = [cv2.KeyPoint(float(x), float(y), float(size), 0.0) for size in sizes for y in ys for x in xs]
+    _, descriptors = _SIFT.compute(image, keypoints)
+    if descriptors is None:
+        return np.zeros((0, 128), dtype=np.uint8)
+    return np.clip(np.rint(descriptors), 0, 255).astype(np.uint8)
+
+
+# --- one image's descriptors, extracted once ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ImageDescriptors:
+    """What the vocabularies need of one image: texton responses on the stride grid (n, 48) float32 and dense
+    SIFT descriptors (m, 128) uint8."""
+
+    texton: np.ndarray
+    sift: np.ndarray
+
+
+def extract(rgb: np.ndarray, params: FeatureParams = PARAMS) -> ImageDescriptors:
+    """The vocabulary-free descriptors of one RGB image (H, W, 3) uint8."""
+    gray = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2GRAY)
+    half = params.texton_stride // 2
+    responses = filter_responses(gray)[half::params.texton_stride, half::params.texton_stride]
+    return ImageDescriptors(np.ascontiguousarray(responses.reshape(-1, responses.shape[-1])),
+                            dense_sift(gray, params.sift_step, params.sift_sizes))
+
+
+def decode_png(data: bytes) -> np.ndarray:
+    """An RGB (H, W, 3) uint8 image from PNG (or JPEG) bytes; ValueError when they are not an image."""
+    pixels = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    if pixels is None:
+        raise ValueError("not a PNG or JPEG image")
+    return cv2.cvtColor(pixels, cv2.COLOR_BGR2RGB)
+
+
+def encode_png(rgb: np.ndarray) -> bytes:
+    """Lossless PNG bytes of an RGB image (deterministic: OpenCV's zlib at level 3, no timestamps)."""
+    ok, data = cv2.imencode(".png", cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR),
+                            [cv2.IMWRITE_PNG_COMPRESSION, 3])
+    if not ok:
+        raise ValueError(f"PNG encoding of a {rgb.shape} image failed")
+    return data.tobytes()
+
+
+class DescriptorCache:
+    """:func:`extract` of encoded images, each computed once: kept in memory, and with a ``directory`` also on
+    disk as ``<sha256 of the image bytes and the parameters>.npz`` (so a second run of a learner reads them)."""
+
+    def __init__(self, directory: Path | None = None, params: FeatureParams = PARAMS) -> None:
+        self.directory = Path(directory) if directory is not None else None
+        self.params = params
+        self._salt = json.dumps(params.as_dict(), sort_keys=True).encode()
+        self._memory: dict[str, ImageDescriptors] = {}
+
+    def get(self, image: bytes) -> ImageDescriptors:
+        """The descriptors of one encoded image."""
+        key = hashlib.sha256(self._salt + image).hexdigest()
+        if key in self._memory:
+            return self._memory[key]
+        path = self.directory / f"{key}.npz" if self.directory is not None else None
+        found = None
+        if path is not None and path.is_file():
+            try:
+                with np.load(path) as stored:
+                    found = ImageDescriptors(stored["texton"], stored["sift"])
+            except (OSError, ValueError, KeyError):
+                found = None  # an unreadable entry is computed again
+        if found is None:
+            found = extract(decode_png(image), self.params)
+            if path is not None:
+                buffer = io.BytesIO()
+                np.savez(buffer, texton=found.texton, sift=found.sift)
+                write_atomic(path, buffer.getvalue())
+        self._memory[key] = found
+        return found
+
+    def many(self, images: Sequence[bytes]) -> list[ImageDescriptors]:
+        """The descriptors of each encoded image, in order."""
+        return [self.get(image) for image in images]
+
+
+# --- vocabularies: the split's fitted state ------------------------------------------------------------------------
+
+
+class BagOfWords(TransformerMixin, BaseEstimator):
+    """A k-means vocabulary of local descriptors and the L1-normalised histogram of nearest words per image.
+
+    ``fit(sets)`` takes one (n_i, d) descriptor array per *training* image and clusters at most
+    ``max_fit_descriptors`` of them, sampled evenly across the images (MiniBatchKMeans, k-means++ start, seeded
+    by ``random_state``); ``transform(sets)`` returns (n_images, n_words) histograms of every descriptor's
+    nearest word.
+
+    Attributes
+    ----------
+    kmeans_ : the fitted MiniBatchKMeans; n_fit_descriptors_ : how many descriptors it was fitted on.
+    """
+
+    def __init__(self, n_words: int = N_TEXTONS, max_fit_descriptors: int = PARAMS.max_fit_descriptors,
+                 random_state: Any = None) -> None:
+        self.n_words = n_words
+        self.max_fit_descriptors = max_fit_descriptors
+        self.random_state = random_state
+
+    def fit(self, X: Sequence[np.ndarray], y: Any = None) -> BagOfWords:
+        """Learn the vocabulary from the descriptors of the training images ``X``."""
+        if len(X) == 0:
+            raise ValueError("BagOfWords.fit needs the descriptors of at least one image")
+        rng = check_random_state(self.random_state)
+        per_image = max(1, self.max_fit_descriptors // len(X))
+        sample = np.concatenate([d[rng.choice(len(d), per_image, replace=False)] if len(d) > per_image else d
+                                 for d in X]).astype(np.float32)
+        if len(sample) < self.n_words:
+            raise ValueError(f"{len(sample)} training descriptors cannot make a vocabulary of {self.n_words} words")
+        kmeans = MiniBatchKMeans(n_clusters=self.n_words, batch_size=4096, n_init=1,
+                                 random_state=rng.randint(np.iinfo(np.int32).max))
+        with threadpool_limits(1):  # its small BLAS calls only spin on more threads: 5x slower on 2 busy cores
+            self.kmeans_ = kmeans.fit(sample)
+        self.n_fit_descriptors_ = len(sample)
+        return self
+
+    def transform(self, X: Sequence[np.ndarray]) -> np.ndarray:
+        """The normalised word histogram of each image's descriptors, (n_images, n_words)."""
+        check_is_fitted(self, "kmeans_")
+        histograms = np.zeros((len(X), self.n_words))
+        for i, descriptors in enumerate(X):
+            if len(descriptors) == 0:
+                raise ValueError(f"image {i} has no descriptors to make a histogram of")
+            words = self.kmeans_.predict(np.asarray(descriptors, dtype=np.float32))
+            histograms[i] = np.bincount(words, minlength=self.n_words) / len(words)
+        return histograms
+
+
+class VisualVocabulary(TransformerMixin, BaseEstimator):
+    """The texton (256) and SIFT (512) vocabularies of one split: ``fit`` on the training images'
+    :class:`ImageDescriptors`, ``transform`` any images to their [texton | sift] histograms (n, 768).
+
+    Attributes
+    ----------
+    texton_ , sift_ : the fitted :class:`BagOfWords`.
+    """
+
+    def __init__(self, n_textons: int = N_TEXTONS, n_sift_words: int = N_SIFT_WORDS,
+                 max_fit_descriptors: int = PARAMS.max_fit_descriptors, random_state: Any = None) -> None:
+        self.n_textons = n_textons
+        self.n_sift_words = n_sift_words
+        self.max_fit_descriptors = max_fit_descriptors
+        self.random_state = random_state
+
+    def fit(self, X: Sequence[ImageDescriptors], y: Any = None) -> VisualVocabulary:
+        """Learn both vocabularies from the training images ``X`` only."""
+        rng = check_random_state(self.random_state)
+        seeds = rng.randint(np.iinfo(np.int32).max, size=2)
+        self.texton_ = BagOfWords(self.n_textons, self.max_fit_descriptors, seeds[0]).fit([d.texton for d in X])
+        self.sift_ = BagOfWords(self.n_sift_words, self.max_fit_descriptors, seeds[1]).fit([d.sift for d in X])
+        return self
+
+    def transform(self, X: Sequence[ImageDescriptors]) -> np.ndarray:
+        """[texton | sift] histograms of ``X``, (n_images, n_textons + n_sift_words)."""
+        check_is_fitted(self, "sift_")
+        return np.hstack([self.texton_.transform([d.texton for d in X]), self.sift_.transform([d.sift for d in X])])
+
+
+def fold_histograms(images: Sequence[ImageDescriptors], train: Sequence[int] | np.ndarray,
+                    random_state: Any = None, vocabulary: VisualVocabulary | None = None) -> dict[str, np.ndarray]:
+    """The ``texton`` (n, 256) and ``sift`` (n, 512) histograms of every image of a table, from vocabularies
+    learned on the rows ``train`` only (what a learner calls once per split; the rest of the rows are only
+    transformed, so no test image shapes a word). ``vocabulary``: an unfitted :class:`VisualVocabulary` whose
+    parameters to use (its sizes), seeded here with ``random_state``."""
+    vocabulary = clone(vocabulary or VisualVocabulary()).set_params(random_state=random_state)
+    vocabulary.fit([images[i] for i in np.asarray(train)])
+    histograms = vocabulary.transform(images)
+    return {"texton": histograms[:, :vocabulary.n_textons], "sift": histograms[:, vocabulary.n_textons:]}

@@ -1,0 +1,127 @@
+"""hermans2011 image features on synthetic images: the Leung–Malik bank's properties, the LAB histogram, the
+dense-SIFT bag of words, and vocabularies fitted on the training images only."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from converters import hermans2011_features as features
+
+N_DERIVATIVE = len(features.LM_DERIVATIVE_SCALES) * features.LM_ORIENTATIONS  # filters per derivative order
+
+
+def textured(seed: int, shape: tuple[int, int] = (96, 128)) -> np.ndarray:
+    """An RGB image of random coloured rectangles, lightly blurred: corners and edges for SIFT and textons."""
+    rng = np.random.default_rng(seed)
+    image = np.full((*shape, 3), rng.integers(0, 256, 3), dtype=np.uint8)
+    for _ in range(40):
+        y, x = rng.integers(0, shape[0] - 8), rng.integers(0, shape[1] - 8)
+        h, w = rng.integers(4, 24, 2)
+        image[y:y + h, x:x + w] = rng.integers(0, 256, 3)
+    return cv2.GaussianBlur(image, (3, 3), 0.8)
+
+
+def test_the_bank_has_48_filters_derivatives_and_logs_zero_mean_gaussians_smoothing() -> None:
+    bank = features.lm_filter_bank()
+    assert bank.shape == (48, 49, 49) and bank.dtype == np.float32
+    sums = bank.astype(np.float64).sum(axis=(1, 2))
+    assert np.abs(sums[:44]).max() < 1e-5  # 36 derivative filters and 8 LoGs: no response to flat regions
+    assert np.allclose(sums[44:], 1.0, atol=1e-5)  # 4 Gaussians: averages
+    assert np.allclose(np.abs(bank[:44]).sum(axis=(1, 2)), 1.0, atol=1e-4)
+    odd, even = bank[:N_DERIVATIVE], bank[N_DERIVATIVE:2 * N_DERIVATIVE]
+    assert np.allclose(odd, -odd[:, ::-1, ::-1], atol=1e-7)  # first derivatives are odd, second even
+    assert np.allclose(even, even[:, ::-1, ::-1], atol=1e-7)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_an_oriented_filter_responds_most_to_an_edge_or_bar_at_its_own_angle(order: int) -> None:
+    size, scale = 121, 1  # the middle derivative scale
+    rows, cols = np.mgrid[:size, :size] - size // 2
+    for k in range(features.LM_ORIENTATIONS):
+        theta = np.pi * k / features.LM_ORIENTATIONS
+        across = -cols * np.sin(theta) + rows * np.cos(theta)  # distance from a line through the centre at theta
+        image = (across > 0) if order == 1 else (np.abs(across) < 2)  # a step edge, or a bar, along theta
+        responses = features.filter_responses(image.astype(np.float32) * 200)[size // 2, size // 2]
+        first = (order - 1) * N_DERIVATIVE + scale * features.LM_ORIENTATIONS
+        strength = np.abs(responses[first:first + features.LM_ORIENTATIONS])
+        assert int(np.argmax(strength)) == k, (order, k, strength)
+        assert strength[k] > 1.5 * np.delete(strength, k).max()  # 30° off: about half
+
+
+def test_the_lab_histogram_sums_to_one_and_tells_red_from_blue() -> None:
+    red = np.zeros((40, 60, 3), dtype=np.uint8)
+    red[..., 0] = 220
+    blue = np.zeros_like(red)
+    blue[..., 2] = 220
+    mixed = np.concatenate([red, blue], axis=1)
+    h_red, h_blue, h_mixed = (features.lab_histogram(image) for image in (red, blue, mixed))
+    assert h_red.shape == (12 * 6 * 6,)
+    for h in (h_red, h_blue, h_mixed):
+        assert h.sum() == pytest.approx(1.0) and (h >= 0).all()
+    assert h_red @ h_blue == 0  # no bin in common
+    assert np.allclose(h_mixed, (h_red + h_blue) / 2)
+    _, a, b = np.unravel_index(np.argmax(h_red), features.LAB_BINS)
+    assert a >= 4 and b >= 4  # red: a and b well above neutral (bins 3 of 6 and up)
+    _, a, b = np.unravel_index(np.argmax(h_blue), features.LAB_BINS)
+    assert b <= 1  # blue: b far below neutral
+
+
+def test_dense_sift_is_a_regular_grid_inside_the_image() -> None:
+    gray = cv2.cvtColor(textured(0), cv2.COLOR_RGB2GRAY)
+    descriptors = features.dense_sift(gray, step=8, sizes=(8.0, 16.0))
+    per_size = len(np.arange(8, 128 - 8 + 1e-9, 8)) * len(np.arange(8, 96 - 8 + 1e-9, 8))
+    assert descriptors.shape == (2 * per_size, 128) and descriptors.dtype == np.uint8
+    assert descriptors.any(axis=1).all()
+
+
+def test_a_sift_bag_of_words_barely_changes_when_the_image_shifts_by_two_pixels() -> None:
+    images = [textured(seed, (96, 128)) for seed in range(3)]
+    grays = [cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) for image in images]
+    bag = features.BagOfWords(n_words=24, random_state=0).fit([features.dense_sift(g) for g in grays])
+    shifted = np.roll(grays[0], (2, 2), axis=(0, 1))
+    original, moved, other = bag.transform([features.dense_sift(g) for g in (grays[0], shifted, grays[1])])
+    for h in (original, moved, other):
+        assert h.sum() == pytest.approx(1.0)
+
+    def chi2(p: np.ndarray, q: np.ndarray) -> float:
+        return float(0.5 * np.sum((p - q) ** 2 / np.maximum(p + q, 1e-12)))
+
+    assert chi2(original, moved) < 0.25 * chi2(original, other)
+
+
+def test_vocabularies_are_fitted_on_the_training_images_only() -> None:
+    """Swapping every test image for another leaves the training rows' histograms as they were: nothing of the
+    test images shaped a word (a vocabulary fitted on all rows would move)."""
+    descriptors = [features.extract(textured(seed)) for seed in range(6)]
+    replaced = descriptors[:3] + [features.extract(255 - textured(seed + 10)) for seed in range(3)]
+    train = np.array([0, 1, 2])
+    small = features.VisualVocabulary(n_textons=32, n_sift_words=48)
+    a = features.fold_histograms(descriptors, train, random_state=7, vocabulary=small)
+    b = features.fold_histograms(replaced, train, random_state=7, vocabulary=small)
+    for view, size in (("texton", 32), ("sift", 48)):
+        assert a[view].shape == (6, size)
+        assert np.allclose(a[view].sum(axis=1), 1.0)
+        assert np.array_equal(a[view][train], b[view][train])
+        assert not np.array_equal(a[view][3:], b[view][3:])  # the test rows are transformed, with those words
+    everything = features.fold_histograms(descriptors, np.arange(6), random_state=7, vocabulary=small)
+    assert not np.array_equal(everything["sift"][train], a["sift"][train])  # the check can tell a leak
+
+
+def test_the_same_seed_gives_the_same_histograms_and_a_cache_hit_the_same_descriptors(tmp_path) -> None:
+    images = [features.encode_png(textured(seed)) for seed in range(3)]
+    cache = features.DescriptorCache(tmp_path / "descriptors")
+    first = cache.many(images)
+    again = features.DescriptorCache(tmp_path / "descriptors").many(images)  # read back from disk
+    assert len(list((tmp_path / "descriptors").glob("*.npz"))) == 3
+    for x, y in zip(first, again, strict=True):
+        assert np.array_equal(x.texton, y.texton) and np.array_equal(x.sift, y.sift)
+    h1 = features.VisualVocabulary(n_textons=16, n_sift_words=16, random_state=3).fit(first).transform(first)
+    h2 = features.VisualVocabulary(n_textons=16, n_sift_words=16, random_state=3).fit(again).transform(again)
+    assert np.array_equal(h1, h2)
+
+
+def test_too_few_training_descriptors_for_the_vocabulary_is_one_clear_error() -> None:
+    with pytest.raises(ValueError, match="cannot make a vocabulary of 512 words"):
+        features.BagOfWords(n_words=512).fit([np.zeros((10, 128), dtype=np.uint8)])

@@ -14,10 +14,11 @@ seven behaviours on every instance from each of :data:`APPROACHES_DEG`, one tria
 ground truth, found by trying.
 
 The robot (one articulation): a 45.5 × 38.1 × 23.7 cm base of 9 kg on two 19.5 cm wheels 33 cm apart and a
-frictionless rear caster (the Pioneer 3-DX datasheet), a pan link and a tilt link carrying the camera, whose
-lens is 0.33 m above the floor, and the Pioneer 2-DOF gripper at its front (paddles opening to 21.5 cm on a 5 cm
-lift, :class:`Pioneer`). Pan ±100° at up to 90°/s, tilt 30° down to 90° up at up to 70°/s, horizontal
-field of view 47.5° to 3° (the Canon VC-C4 datasheet); 768 × 480 pixels.
+swivelling rear caster wheel (the Pioneer 3-DX datasheet; its two passive joints are not in ``JOINTS``), a pan
+link and a tilt link carrying the camera, whose lens is 0.33 m above the floor, and the Pioneer 2-DOF gripper
+at its front (paddles opening to 21.5 cm on a 5 cm lift, :class:`Pioneer`). Pan ±100° at up to 90°/s, tilt 30°
+down to 90° up at up to 70°/s, horizontal field of view 47.5° to 3° (the Canon VC-C4 datasheet); 768 × 480
+pixels.
 
 Topics, frames and rates (physics at 60 Hz; state topics at 30 Hz for the whole trial; the camera's poses
 in its optical frame ``camera_color_optical``; types without the ``/msg/`` of their full names):
@@ -121,7 +122,7 @@ ARRIVED_M, FACING_RAD = 0.03, np.deg2rad(1.5)
 SETTLE_S, DRIVE_LIMIT_S, AIM_LIMIT_S = 0.3, 40.0, 4.0
 WHEEL_DAMPING, WHEEL_FORCE = 200.0, 40.0
 PTZ_STIFFNESS, PTZ_DAMPING = 400.0, 40.0
-# The Pioneer 2-DOF gripper (Adept MobileRobots manual): two paddles on a lift at the front of the base,
+# The Pioneer 2-DOF gripper: two paddles on a lift at the front of the base,
 # opening to 21.5 cm, the lift raising them about 5 cm. Masses, forces and speeds are assumed.
 GRIPPER_OPENING = 0.215
 """Between the paddles' inner faces, fully open (m)."""

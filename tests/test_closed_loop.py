@@ -1,6 +1,7 @@
 """The closed loop (``afford_data.closed_loop``) with mar2015's online experiment (paper §III-C) on a dataset
-published from a real quick session, recorded once per module: hook and stick, left and right grasps, three
-trials each (the prediction split needs a test trial); then one online trial per tool-pose."""
+published from a real quick session, recorded once per module: the default tool set's (the paper's) hook and
+Stick, left and right grasps, three trials each (the prediction split needs a test trial); then one online trial
+per tool-pose."""
 
 from __future__ import annotations
 
@@ -21,12 +22,12 @@ from learners import mar2015 as learner
 from learners import mar2015_online as online_learner
 from recorder import mar2015 as recorder
 
-OPTIONS: dict[str, Any] = {"quick": True, "tools": "hook,stick", "poses": "left,right", "trials_per_pose": 3,
+OPTIONS: dict[str, Any] = {"quick": True, "tools": "hook,Stick", "poses": "left,right", "trials_per_pose": 3,
                            "grasp_turn": 15.0, "image_codec": "png"}
 """A small session whose rig differs from the default in a noise and the image codec, which the online trials
 must repeat (and the converter read)."""
 SEED = 3
-TOOL_POSES = ["hook/left", "hook/right", "stick/left", "stick/right"]
+TOOL_POSES = ["Stick/left", "Stick/right", "hook/left", "hook/right"]
 
 
 @pytest.fixture(scope="module", autouse=True)

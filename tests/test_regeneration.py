@@ -17,7 +17,8 @@ from afford_data.regeneration import ATOL, RTOL, regenerate_first_trial, same_va
 
 DRIFTED = {
     ("ridge2009", "v1"): "recorded before the variability model (the rig's defaults changed); v2 supersedes it",
-    ("mar2015", "v1"): "recorded before the compliant hand, real contact and the variability model",
+    ("mar2015", "v1"): "recorded with our own tools (its card's command now records the paper's) before the "
+                       "compliant hand, real contact and the variability model",
 }
 """Published versions known not to regenerate at the current code, each with the change that explains it.
 A published version never changes: a deliberate change of a rig cuts a new version, and the old one is listed

@@ -59,6 +59,7 @@ from sklearn.utils.validation import check_is_fitted, check_random_state, valida
 from afford_data.progress import tracked
 from learners import baselines
 from learners.grid_search import edge_parameters, edge_summary, ovr_fit_predict
+from learners.inputs import load_table_and_splits
 from learners.kernels import EuclideanHammingKernel, MultichannelChi2Kernel, chi2_channel_distances
 
 if TYPE_CHECKING:
@@ -815,25 +816,10 @@ def check_table(feature_table: Any) -> None:
 
 def _load(dataset: Path | None, table: Path | None) -> tuple[Any, dict[str, tuple[Any, str]]]:
     """The feature table and its two splits (keyed "learning_curve", "novel") with where they came from."""
-    from afford_data.errors import InputError
-    from afford_data.splits import load_split
-    from afford_data.tables import read_table
-
-    if dataset is None and table is None:
-        raise InputError("hermans2011 learn needs a dataset directory or a feature table")
-    table_path = Path(table) if table is not None else Path(dataset) / "features.parquet"
-    feature_table = read_table(table_path)
-    check_table(feature_table)
-    keys = ("learning_curve", "novel")
-    if dataset is not None:
-        splits = {}
-        for key, name in zip(keys, (LEARNING_CURVE_SPLIT, NOVEL_SPLIT), strict=True):
-            path = Path(dataset) / "splits" / f"{name}.json"
-            splits[key] = (load_split(path, feature_table), f"published ({path.name})")
-        return feature_table, splits
-    generated = published_splits(feature_table)
-    return feature_table, {key: (split, "generated (seed 0, as published)")
-                           for key, split in zip(keys, generated, strict=True)}
+    return load_table_and_splits(
+        "hermans2011", dataset, table, check_table=check_table,
+        split_names={"learning_curve": LEARNING_CURVE_SPLIT, "novel": NOVEL_SPLIT},
+        published_splits=published_splits, generated="generated (seed 0, as published)")
 
 
 def _quick_note(results: dict[str, Any]) -> str:

@@ -29,6 +29,7 @@ from afford_data.progress import tracked
 from afford_data.splits import Split, leave_one_group_out, per_group_fraction
 from learners import baselines
 from learners.grid_search import RecursiveGridSearchSVC, edge_summary
+from learners.inputs import load_table_and_splits
 from learners.mar2015_categories import CategoryDiscovery, batched_kmeans, k_best_label, nearest_prototype
 
 PROTOCOL = "mar2015"
@@ -446,21 +447,8 @@ def published_splits(feature_table: Any) -> list[Split]:
 
 def _load(dataset: Path | None, table: Path | None) -> tuple[Any, dict[str, tuple[Any, str]]]:
     """The feature table and its two splits (keyed "prediction", "leave_one_out") with their source."""
-    from afford_data.errors import InputError
-    from afford_data.splits import load_split
-    from afford_data.tables import read_table
-
-    if dataset is None and table is None:
-        raise InputError("mar2015 learn needs a dataset directory or a feature table")
-    table_path = Path(table) if table is not None else Path(dataset) / "features.parquet"
-    feature_table = read_table(table_path)
-    check_table(feature_table)
-    if dataset is not None:
-        splits = {}
-        for key, name in (("prediction", PREDICTION_SPLIT), ("leave_one_out", LOO_SPLIT)):
-            path = Path(dataset) / "splits" / f"{name}.json"
-            splits[key] = (load_split(path, feature_table), f"published ({path.name})")
-        return feature_table, splits
-    prediction, leave_one_out = published_splits(feature_table)
-    return feature_table, {"prediction": (prediction, "generated (seed 0, as published)"),
-                           "leave_one_out": (leave_one_out, "generated")}
+    return load_table_and_splits(
+        "mar2015", dataset, table, check_table=check_table,
+        split_names={"prediction": PREDICTION_SPLIT, "leave_one_out": LOO_SPLIT},
+        published_splits=published_splits,
+        generated={"prediction": "generated (seed 0, as published)", "leave_one_out": "generated"})

@@ -31,6 +31,7 @@ from afford_data.progress import tracked
 from afford_data.splits import Split, leave_one_group_out
 from learners import baselines
 from learners.grid_search import edge_parameters, edge_summary
+from learners.inputs import load_table_and_splits
 from learners.som import HexSOM, LearningRateSchedule, Neighbourhood, SampleOrder
 
 PROTOCOL = "ridge2009"
@@ -397,19 +398,10 @@ def published_splits(feature_table: Any) -> list[Split]:
 
 def _load(dataset: Path | None, table: Path | None) -> tuple[Any, Any, str]:
     """The feature table, its leave-one-object-out split and where the split came from."""
-    from afford_data.errors import InputError
-    from afford_data.splits import load_split
-    from afford_data.tables import read_table
-
-    if dataset is None and table is None:
-        raise InputError("ridge2009 learn needs a dataset directory or a feature table")
-    table_path = Path(table) if table is not None else Path(dataset) / "features.parquet"
-    feature_table = read_table(table_path)
-    check_table(feature_table)
-    if dataset is not None:
-        split_path = Path(dataset) / "splits" / f"{SPLIT_NAME}.json"
-        return feature_table, load_split(split_path, feature_table), f"published ({split_path.name})"
-    return feature_table, published_splits(feature_table)[0], "generated"
+    feature_table, splits = load_table_and_splits(
+        "ridge2009", dataset, table, check_table=check_table, split_names={"main": SPLIT_NAME},
+        published_splits=published_splits)
+    return feature_table, *splits["main"]
 
 
 def _figures(directory: Path, model: Ridge2009AffordanceLearner, R: np.ndarray, y: np.ndarray,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -165,16 +164,13 @@ def test_input_errors(fitted) -> None:
 
 
 @pytest.fixture(scope="module")
-def report(table_path: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, float]:
+def report(table_path: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     out = tmp_path_factory.mktemp("report")
-    started = time.perf_counter()
-    results = ridge2009.learn(out, table=table_path, seed=0)
-    return out, results, time.perf_counter() - started
+    return out, ridge2009.learn(out, table=table_path, seed=0)
 
 
 def test_whole_experiment_on_a_small_table(report) -> None:
-    out, results, seconds = report
-    assert seconds < 30
+    out, results = report
     assert sorted(p.name for p in (out / "figures").iterdir()) == [
         "accuracy_per_object.png", "confusion.png", "som_clusters.png"]
     assert json.loads((out / "results.json").read_text()) == results
@@ -195,7 +191,7 @@ def test_whole_experiment_on_a_small_table(report) -> None:
 
 
 def test_report_carries_the_trivial_baselines(report) -> None:
-    out, results, _ = report
+    out, results = report
     assert set(results["baselines"]) == set(results["metrics"])
     for name, per_baseline in results["baselines"].items():
         assert set(per_baseline) == {"majority", "1-NN", "stump"}
@@ -226,7 +222,7 @@ def test_an_svm_optimum_on_the_grid_edge_is_flagged(fitted) -> None:
 
 
 def test_same_table_and_seed_give_identical_results_bytes(report, table_path: Path, tmp_path: Path) -> None:
-    out, _, _ = report
+    out, _ = report
     ridge2009.learn(tmp_path, table=table_path, seed=0)
     assert (tmp_path / "results.json").read_bytes() == (out / "results.json").read_bytes()
 

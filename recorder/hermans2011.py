@@ -227,7 +227,7 @@ class Config:
             raise InputError(f"--resolution must be between 16x16 and 4096x4096, got {width}x{height}")
         render_preset(self.render)
         check_image_codec(self.image_codec)
-        check_level(self.variability)
+        check_level(self.variability, PROTOCOL)
         return self
 
 

@@ -3,9 +3,9 @@
 A hand holds one of seven tools of a tool set (:mod:`recorder.tools`, ``--tool-set``): ``ours`` (``stick``,
 ``hook``, ``crook``, ``double_hook``, ``rake``, ``fork``, ``blade``; datasets v1) or ``paper`` (the default
 since datasets v2: the authors' simulated ``flatTop``, ``Stick``, ``Lstick``, ``hoe``, ``rake``, ``hook``,
-``hoe2`` with their grasp and 5 cm, 1 kg cube), in one of three grasps (``left``, ``front``, ``right``): 21 tool-poses. The
-hand and its tool are one dynamic body driven with finite stiffness (:mod:`recorder.hand`); the robot's eye
-is a camera in its head at the near edge of the table. A trial is one affordance vector:
+``hoe2`` with their grasp and 5 cm, 1 kg cube), in one of three grasps (``left``, ``front``, ``right``): 21
+tool-poses. The hand and its tool are one dynamic body driven with finite stiffness (:mod:`recorder.hand`);
+the robot's eye is a camera in its head at the near edge of the table. A trial is one affordance vector:
 
 1. **Tool view.** The hand brings the tool before the eye in a view pose whose position and orientation are
    randomised a little (seeded), the eye turns to it and captures one image; the hand centre and the
@@ -205,7 +205,7 @@ class Config:
             raise InputError(f"--tracker-noise must be between 0 and 0.03 m, got {self.tracker_noise}")
         render_preset(self.render)
         check_image_codec(self.image_codec)
-        check_level(self.variability)
+        check_level(self.variability, PROTOCOL)
         return self
 
 
@@ -229,11 +229,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                                             for s in tools.TOOL_SETS.values()) + ")")
     group.add_argument("--tool-set", metavar="NAME",
                        help="paper: the authors' seven simulated tools, their grasp and their 5 cm, 1 kg cube; "
-                            f"ours: our own seven, with which datasets v1 were recorded (default {tools.DEFAULT_TOOL_SET})")
+                            "ours: our own seven, with which datasets v1 were recorded "
+                            f"(default {tools.DEFAULT_TOOL_SET})")
     group.add_argument("--poses", metavar="NAMES",
                        help=f"comma-separated grasps (default all: {','.join(tools.POSES)})")
     group.add_argument("--trials-per-pose", type=int, metavar="N",
-                       help="trials (affordance vectors) per tool-pose (default 27: the paper's 567 vectors; --quick 1)")
+                       help="trials (affordance vectors) per tool-pose "
+                            "(default 27: the paper's 567 vectors; --quick 1)")
     group.add_argument("--resolution", metavar="WxH", help="eye image size (default 640x480, --quick 320x240)")
     group.add_argument("--pull-speed", type=float, metavar="M/S", help="drag speed in m/s (default 0.15)")
     group.add_argument("--grasp-turn", type=float, metavar="DEG",

@@ -173,7 +173,7 @@ class Config:
             raise InputError(f"--time-limit must be between 0.5 and 60 s, got {self.time_limit}")
         render_preset(self.render)
         check_image_codec(self.image_codec)
-        check_level(self.variability)
+        check_level(self.variability, PROTOCOL)
         return self
 
 

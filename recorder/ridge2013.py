@@ -205,7 +205,7 @@ class Config:
             raise InputError(f"--resolution must be between 16x16 and 4096x4096, got {width}x{height}")
         if not 0.5 <= self.time_limit <= 60:
             raise InputError(f"--time-limit must be between 0.5 and 60 s, got {self.time_limit}")
-        variability.check_level(self.variability)
+        variability.check_level(self.variability, PROTOCOL)
         render_preset(self.render)
         check_image_codec(self.image_codec)
         return self

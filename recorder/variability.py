@@ -12,6 +12,11 @@ Values are drawn once per trial (``per: trial``) or once per lighting session (`
 returns a flat, JSON-able dict (:data:`TrialDraw`) that the protocol writes into its ``/afford/trial``
 parameters, so a table can be stratified by what each trial drew.
 
+``paper:GROUP,...`` (e.g. ``paper:placement,light``) varies only the named groups (a value's group is its
+name up to the first dot; a sensor is its own group) and holds the rest at nominal: one source at a time, for
+studying what each does (``docs/variability-study.md``). The chosen values are drawn exactly as at ``paper``
+(every value is drawn, the others then reset), so they equal those of a ``paper`` session of the same seed.
+
 The sensing helpers are pure numpy and consume only the generator passed in: :func:`noisy_colour` (shot and
 read noise, exposure and white balance), :func:`structured_light_depth` (Kinect-v1-like),
 :func:`stereo_depth` (disparity matching and quantisation) and :func:`tracker_noise` (a pose tracker at its
@@ -62,6 +67,11 @@ class Value:
     low: float = -np.inf
     high: float = np.inf
     per: Literal["trial", "action", "session"] = "trial"
+
+    @property
+    def group(self) -> str:
+        """What ``paper:GROUP,...`` calls it: the name up to its first dot (``placement`` of ``placement.dx_m``)."""
+        return self.name.split(".", 1)[0]
 
     def draw(self, rng: np.random.Generator) -> float:
         """One draw from ``rng`` (always exactly one number consumed)."""
@@ -170,6 +180,8 @@ class VariabilityModel:
     values: tuple[Value, ...]
     sensing: dict[str, Any]
     session_trials: int = 20
+    only: frozenset[str] | None = None
+    """The groups that vary (``paper:GROUP,...``); None: all of them."""
 
     def nominal(self, per: tuple[str, ...] = ("trial", "session")) -> TrialDraw:
         """Every value (of the kinds ``per``) at its nominal."""
@@ -184,13 +196,25 @@ class VariabilityModel:
         drawn = {value.name: round(value.draw(rng), 9) for value in self.values if value.per == "trial"}
         session_rng = rng if session_rng is None else session_rng
         drawn.update({value.name: round(value.draw(session_rng), 9) for value in self.values if value.per == "session"})
-        return {value.name: drawn[value.name] for value in self.values if value.name in drawn}
+        return self._restrict({value.name: drawn[value.name] for value in self.values if value.name in drawn})
 
     def draw_action(self, rng: np.random.Generator) -> TrialDraw:
         """The per-action values (``per: action``) of one action of a trial (e.g. one pull)."""
         if self.level == "none":
             return self.nominal(("action",))
-        return {value.name: round(value.draw(rng), 9) for value in self.values if value.per == "action"}
+        return self._restrict({value.name: round(value.draw(rng), 9) for value in self.values if value.per == "action"})
+
+    def groups(self) -> frozenset[str]:
+        """The groups of its values and sensors (what ``paper:GROUP,...`` may name)."""
+        return frozenset(value.group for value in self.values) | frozenset(self.sensing)
+
+    def _restrict(self, drawn: TrialDraw) -> TrialDraw:
+        """``drawn`` with the values outside :attr:`only` back at their nominal."""
+        if self.only is None:
+            return drawn
+        nominal = {value.name: float(value.nominal) for value in self.values}
+        return {name: (number if name.split(".", 1)[0] in self.only else nominal[name])
+                for name, number in drawn.items()}
 
     def session_generator(self, session_seed: int, trial_index: int) -> np.random.Generator:
         """The generator of the lighting session trial ``trial_index`` belongs to."""
@@ -206,23 +230,38 @@ def stream(seed: int, name: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed), zlib.crc32(name.encode())]))
 
 
-def check_level(level: str) -> str:
-    """``level``, or InputError naming the levels."""
-    if level not in LEVELS:
-        raise InputError(f"--variability must be one of {', '.join(LEVELS)}, got {level!r}")
+def check_level(level: str, protocol: str | None = None) -> str:
+    """``level`` (``none``, ``paper`` or ``paper:GROUP,...``, whose groups ``protocol``'s model must have), or
+    InputError naming the levels or the groups."""
+    base, _, groups = level.partition(":")
+    if base not in LEVELS or (":" in level and (base != "paper" or not all(groups.split(",")))):
+        raise InputError(f"--variability must be one of {', '.join(LEVELS)} or paper:GROUP,..., got {level!r}")
+    if groups and protocol is not None:
+        load_model(protocol, level)
     return level
 
 
 def add_variability_argument(group: argparse._ArgumentGroup) -> None:
     """The ``--variability`` option of a protocol that has a model."""
-    group.add_argument("--variability", choices=LEVELS,
+    group.add_argument("--variability", metavar="{none,paper}[:GROUPS]",
                        help="trial-to-trial variability: paper (the rig's physical variability, "
-                            "docs/variability.md) or none (the clean rig) (default paper)")
+                            "docs/variability.md), none (the clean rig), or paper:GROUP,... to vary only those "
+                            "groups, e.g. paper:placement,light (default paper)")
 
 
 def load_model(protocol: str, level: str) -> VariabilityModel:
-    """The variability model of ``protocol`` at ``level`` (``none`` or ``paper``)."""
-    return _load(protocol, check_level(level))
+    """The variability model of ``protocol`` at ``level`` (``none``, ``paper`` or ``paper:GROUP,...``)."""
+    base, _, groups = check_level(level).partition(":")
+    model = _load(protocol, base)
+    if not groups:
+        return model
+    only = frozenset(groups.split(","))
+    unknown = sorted(only - model.groups())
+    if unknown:
+        raise InputError(f"--variability {level}: {protocol} has no group {', '.join(map(repr, unknown))}; "
+                         f"its groups: {', '.join(sorted(model.groups()))}")
+    return replace(model, level=level, only=only,
+                   sensing={name: spec for name, spec in model.sensing.items() if name in only})
 
 
 @cache

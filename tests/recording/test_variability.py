@@ -48,6 +48,33 @@ def test_an_unknown_level_or_protocol_is_an_input_error() -> None:
 
 
 @pytest.mark.parametrize("protocol", PROTOCOLS)
+def test_one_group_at_a_time_draws_what_paper_draws_for_it_and_holds_the_rest(protocol: str) -> None:
+    paper = variability.load_model(protocol, "paper")
+    for group in sorted(paper.groups()):
+        only = variability.load_model(protocol, f"paper:{group}")
+        full, restricted = paper.draw(np.random.default_rng(3)), only.draw(np.random.default_rng(3))
+        nominal = {v.name: v.nominal for v in paper.values}
+        assert restricted.keys() == full.keys()
+        for name, value in restricted.items():
+            assert value == (full[name] if name.split(".")[0] == group else nominal[name]), (group, name)
+        action_full = paper.draw_action(np.random.default_rng(4))
+        for name, value in only.draw_action(np.random.default_rng(4)).items():
+            assert value == (action_full[name] if name.split(".")[0] == group else nominal[name])
+        assert set(only.sensing) == ({group} & set(paper.sensing)) and only.level == f"paper:{group}"
+
+
+def test_an_unknown_group_names_the_known_ones() -> None:
+    with pytest.raises(InputError, match="ridge2009 has no group 'lens'; its groups: arm, camera, light"):
+        variability.load_model("ridge2009", "paper:placement,lens")
+    for level in ("paper:", "none:light", "paper:light,"):
+        with pytest.raises(InputError, match="paper:GROUP"):
+            variability.load_model("ridge2009", level)
+    assert ridge2009.make_config(quick=True, variability="paper:light").variability == "paper:light"
+    with pytest.raises(InputError, match="no group 'lens'"):
+        ridge2009.make_config(quick=True, variability="paper:lens")
+
+
+@pytest.mark.parametrize("protocol", PROTOCOLS)
 def test_none_draws_the_nominal_values_and_consumes_nothing(protocol: str) -> None:
     model = variability.load_model(protocol, "none")
     rng = np.random.default_rng(5)

@@ -135,13 +135,21 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
                              description=_available_text("learners"))
     learn.add_argument("protocol", metavar="PROTOCOL")
     source = learn.add_mutually_exclusive_group()
-    source.add_argument("--dataset", type=Path, help="published dataset directory (default: v1 of the protocol)")
+    source.add_argument("--dataset", type=Path,
+                        help="published dataset directory (default: the protocol's latest published version)")
     source.add_argument("--table", type=Path, help="a feature table; splits are generated on the fly")
     learn.add_argument("--out", type=Path, required=True, help="report directory")
     learn.add_argument("--seed", type=int, default=0)
     learn.add_argument("--quick", action="store_true")
     learn.add_argument("--categories", type=int, metavar="K",
                        help="mar2015: use K affordance categories instead of the discovered K_best")
+    learn.add_argument("--workers", type=int, metavar="N",
+                       help="ridge2013: processes sharing the 10 × 10-fold runs (results do not depend on it)")
+    learn.add_argument("--phase-shift", type=float, metavar="FRACTION",
+                       help="ridge2013: fraction of training before SSLVQ starts (default 0.1, the paper; "
+                            "0.5: the authors' code)")
+    learn.add_argument("--class-discovery", choices=("xmeans", "vote"),
+                       help="ridge2013: X-means (default, the paper) or the validity-index vote (the code)")
     learn.set_defaults(handler=_learn)
 
     reproduce = verbs.add_parser("reproduce", help="record, convert, publish and learn from nothing")
@@ -249,7 +257,8 @@ def _learn(args: argparse.Namespace) -> int:
     from afford_data import pipeline
 
     results = pipeline.learn(args.protocol, args.out, dataset=args.dataset, table=args.table,
-                             quick=args.quick, seed=args.seed, categories=args.categories)
+                             quick=args.quick, seed=args.seed, categories=args.categories, workers=args.workers,
+                             phase_shift=args.phase_shift, class_discovery=args.class_discovery)
     print(pipeline.format_metrics(results))
     print(f"report: {args.out / 'results.md'}")
     return 0

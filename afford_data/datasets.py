@@ -90,9 +90,11 @@ def load(protocol: str, split: str, version: str = "v1", root: PathLike | None =
 
 
 def versions(protocol: str, root: PathLike | None = None) -> list[str]:
-    """The published versions of ``protocol`` under ``root``, sorted."""
+    """The published versions of ``protocol`` under ``root``, oldest first (``v2`` before ``v10``)."""
     base = (Path(root) if root is not None else default_root()) / protocol
-    return sorted(p.parent.name for p in base.glob(f"*/{TABLE_FILE}")) if base.is_dir() else []
+    names = [p.parent.name for p in base.glob(f"*/{TABLE_FILE}")] if base.is_dir() else []
+    return sorted(names, key=lambda name: [int(part) if part.isdigit() else part
+                                           for part in re.split(r"(\d+)", name)])
 
 
 def manifests(directory: PathLike) -> list[Path]:

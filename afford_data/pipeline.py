@@ -47,29 +47,42 @@ def _splitting_learner(protocol: str) -> ModuleType:
 
 
 def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path | None = None,
-          quick: bool = False, seed: int = 0, categories: int | None = None) -> dict[str, Any]:
-    """Run ``protocol``'s experiment; by default on its published v1 dataset. ``categories`` fixes the number
-    of affordance categories of a protocol that discovers them (mar2015). A published ``dataset`` is used
-    only when its files have the sha256s its data card lists (an edited split manifest is refused)."""
+          quick: bool = False, seed: int = 0, **options: Any) -> dict[str, Any]:
+    """Run ``protocol``'s experiment; by default on its latest published dataset version. ``options`` are
+    the protocol learner's own keyword arguments (None: its default), refused when its ``learn`` has no such
+    parameter: ``categories`` fixes mar2015's number of affordance categories; ``workers``, ``phase_shift``
+    and ``class_discovery`` are ridge2013's. A published ``dataset`` is used only when its files have the
+    sha256s its data card lists (an edited split manifest is refused)."""
     from afford_data import datasets, progress
 
     module = registry.module(protocol, "learners")
-    options: dict[str, Any] = {}
-    if categories is not None:
-        if "categories" not in signature(module.learn).parameters:
-            raise InputError(f"{protocol} does not discover its categories; --categories is for mar2015")
-        if categories < 2:
-            raise InputError(f"--categories must be at least 2, got {categories}")
-        options["categories"] = categories
+    accepted = signature(module.learn).parameters
+    chosen = {name: value for name, value in options.items() if value is not None}
+    for name in chosen:
+        if name not in accepted:
+            users = [other for other in registry.available("learners")
+                     if other != protocol and _learner_takes(other, name)]
+            raise InputError(f"{protocol} learn has no --{name.replace('_', '-')}"
+                             + (f"; it is for {', '.join(users)}" if users else ""))
+    if chosen.get("categories", 2) < 2:
+        raise InputError(f"--categories must be at least 2, got {chosen['categories']}")
+    if chosen.get("workers", 1) < 1:
+        raise InputError(f"--workers must be at least 1, got {chosen['workers']}")
     if dataset is None and table is None:
-        dataset = datasets.default_root() / protocol / "v1"
-        if not dataset.is_dir():
-            raise InputError(f"no published dataset at {dataset}; pass --dataset or --table, "
-                             f"or run `afford reproduce {protocol}`")
+        published = datasets.versions(protocol)
+        if not published:
+            raise InputError(f"no published dataset of {protocol} under {datasets.default_root()}; pass "
+                             f"--dataset or --table, or run `afford reproduce {protocol}`")
+        dataset = datasets.default_root() / protocol / published[-1]
     if dataset is not None:
         datasets.verify_published(dataset)
     with progress.reporting():  # the learners' folds, discovery and grid search, on stderr
-        return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed, **options)
+        return module.learn(Path(out), dataset=dataset, table=table, quick=quick, seed=seed, **chosen)
+
+
+def _learner_takes(protocol: str, name: str) -> bool:
+    """Whether ``protocol``'s learner's ``learn`` takes ``name``."""
+    return name in signature(registry.module(protocol, "learners").learn).parameters
 
 
 def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, workers: int = 1,

@@ -212,10 +212,13 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     (paper) or ``vote`` (code). Writes ``results.json`` (same inputs and seed → same bytes), ``results.md``
     and ``figures/*.png`` under ``out``; returns the results.
     """
+    from afford_data.errors import InputError
     from afford_data.provenance import collect, write_atomic
 
     if class_discovery not in ("xmeans", "vote"):
-        raise ValueError(f"class_discovery must be 'xmeans' or 'vote', got {class_discovery!r}")
+        raise InputError(f"--class-discovery must be xmeans or vote, got {class_discovery!r}")
+    if not 0.0 <= phase_shift < 1.0:
+        raise InputError(f"--phase-shift must be a fraction in [0, 1), got {phase_shift}")
     budget = QUICK if quick else FULL
     feature_table, split, split_source = _load(dataset, table)
     folds = split.folds[: budget["runs"]] if budget["runs"] else split.folds

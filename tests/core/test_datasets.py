@@ -300,3 +300,11 @@ def test_cli_publish_defaults_to_out_datasets_and_accepts_an_identical_republish
     assert capsys.readouterr().out == "already published (same table and splits): out/datasets/ridge2009/v2\n"
     assert cli.main([*args, "--root", str(tmp_path / "elsewhere")]) == 0
     assert (tmp_path / "elsewhere" / "ridge2009" / "v2" / "README.md").is_file()
+
+
+def test_versions_sort_by_number_so_the_last_is_the_latest(tmp_path: Path) -> None:
+    for version in ("v10", "v2", "v1", "v2.1"):
+        (tmp_path / "ridge2009" / version).mkdir(parents=True)
+        (tmp_path / "ridge2009" / version / "features.parquet").write_bytes(b"")
+    (tmp_path / "ridge2009" / "v3").mkdir()  # no table: not a published version
+    assert datasets.versions("ridge2009", tmp_path) == ["v1", "v2", "v2.1", "v10"]

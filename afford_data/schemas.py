@@ -206,6 +206,24 @@ HERMANS2011 = TableSchema(
     },
 )
 
+HERMANS2011_IMAGES = TableSchema(
+    protocol="hermans2011",
+    factors={**HERMANS2011.factors, "view": pa.int32(), "image_png": pa.binary()},
+    labels=HERMANS2011.labels,
+    views={"colour": HERMANS2011.views["colour"]},
+    units={name: unit for name, unit in HERMANS2011.units.items() if not name.startswith(("texton_", "sift_"))},
+    descriptions={
+        **{name: text for name, text in HERMANS2011.descriptions.items() if not name.startswith(("texton_", "sift_"))},
+        "image": "the image file a published dataset holds, relative to it (images/<session>/<instance>_v<view>.png)",
+        "view": "the view of the instance (0 first) in its trial",
+        "image_png": "the picture, lossless PNG: the texton and SIFT vocabularies are learned from it per split",
+    },
+)
+"""What ``afford convert --protocol hermans2011`` writes: the pictures, the LAB histogram and the labels, without
+the texton and SIFT histograms of :data:`HERMANS2011`, whose vocabularies are learned on each split's training
+images (``converters.hermans2011_features.fold_histograms``). Not in :data:`SCHEMAS` (one schema a protocol)
+until the learner builds those histograms per split."""
+
 _RIDGE2013_CELLS = {  # section II-C; the action frame: origin at the contact, y along the push, z up, x to its left
     "whole": "the whole object cloud", "left": "the x-axis division's left half (x above the midpoint)",
     "right": "the x-axis division's right half", "front": "the y-axis division's front half (nearer the pusher)",

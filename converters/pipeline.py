@@ -18,6 +18,7 @@ AffordError, exit 2) is raised with one line, and no table is written.
 
 from __future__ import annotations
 
+import base64
 import hashlib
 import json
 import time
@@ -72,7 +73,8 @@ class TrialWindow:
 @dataclass(frozen=True)
 class Converter:
     """What a protocol plugs into the pipeline. ``convert_trial(bag, window)`` returns one row (a dict with
-    the schema's columns) or raises TrialError; it must be a module-level function. ``params`` describes
+    the schema's columns), or a list of rows for a trial of several samples (hermans2011: one per picture), or
+    raises TrialError; it must be a module-level function. ``params`` describes
     the converter's tuning (for the cache key and the provenance)."""
 
     protocol: str
@@ -112,6 +114,8 @@ class ConversionSummary:
     """Inputs the reader could not read whole (their sound trials are still in the table)."""
     seconds: float = 0.0
     allow_failures: bool = False
+    samples: int | None = None
+    """Rows written, where a trial gives several (hermans2011); None: one a trial."""
 
     @property
     def ok(self) -> bool:
@@ -126,7 +130,7 @@ class ConversionSummary:
     @property
     def rows(self) -> int:
         """Rows in the written table."""
-        return self.converted + self.cached
+        return self.converted + self.cached if self.samples is None else self.samples
 
     def __str__(self) -> str:
         rate = self.converted / self.seconds if self.seconds > 0 else 0.0
@@ -162,7 +166,7 @@ class _Plan:
 class _Converted:
     """A trial task's result: its row, or why there is none; and what the reader lost, if anything."""
 
-    row: dict[str, Any] | None
+    row: dict[str, Any] | list[dict[str, Any]] | None
     reason: str | None = None
     damage: str | None = None
 
@@ -315,15 +319,17 @@ class _Collector:
         return ConversionSummary(out=out, converted=self.counts["converted"], cached=self.counts["cached"],
                                  failures=sorted(self.failures, key=lambda f: f.source),
                                  damaged=[Failure(s, r) for s, r in sorted(self.damaged.items())],
-                                 allow_failures=allow_failures)
+                                 allow_failures=allow_failures,
+                                 samples=len(self.kept) if len(self.kept) != sum(self.counts.values()) else None)
 
-    def _keep(self, label: str, row: dict[str, Any]) -> int:
-        """Add ``row`` (1) unless its sample_id is taken: then the later trial fails as a duplicate (0)."""
-        sample_id = row["sample_id"]
-        if sample_id in self.kept:
-            self.failures.append(Failure(label, f"duplicate of {self.kept[sample_id][0]} (sample_id {sample_id})"))
+    def _keep(self, label: str, row: dict[str, Any] | list[dict[str, Any]]) -> int:
+        """Add ``row`` (1), or each of a trial's rows, unless its sample_id is taken: then the later trial fails
+        as a duplicate (0)."""
+        rows = row if isinstance(row, list) else [row]
+        if taken := [r["sample_id"] for r in rows if r["sample_id"] in self.kept]:
+            self.failures.append(Failure(label, f"duplicate of {self.kept[taken[0]][0]} (sample_id {taken[0]})"))
             return 0
-        self.kept[sample_id] = (label, row)
+        self.kept |= {r["sample_id"]: (label, r) for r in rows}
         return 1
 
 
@@ -378,7 +384,8 @@ def trial_windows(bag: Bag) -> list[TrialWindow]:
 
 
 class RowCache:
-    """Converted rows as JSON files in ``<table>.cache/`` beside the table (floats round-trip exactly)."""
+    """Converted rows as JSON files in ``<table>.cache/`` beside the table (floats round-trip exactly; bytes
+    values, such as hermans2011's pictures, as ``{"$base64": ...}``)."""
 
     def __init__(self, out: Path, converter: Converter, topic_map_text: str) -> None:
         self.directory = out.parent / f"{out.name}.cache"
@@ -388,17 +395,29 @@ class RowCache:
         """The cache key of one trial of a file."""
         return hashlib.sha256(f"{self._salt}:{digest}:{window.ordinal}".encode()).hexdigest()
 
-    def get(self, key: str) -> dict[str, Any] | None:
-        """The cached row, or None (also for an unreadable entry, which is then converted again)."""
+    def get(self, key: str) -> dict[str, Any] | list[dict[str, Any]] | None:
+        """The cached row (or a trial's rows), or None (also for an unreadable entry, which is then converted
+        again)."""
         try:
-            return json.loads((self.directory / f"{key}.json").read_text(encoding="utf-8"))["row"]
+            return json.loads((self.directory / f"{key}.json").read_text(encoding="utf-8"),
+                              object_hook=_from_json)["row"]
         except (OSError, ValueError, KeyError, TypeError):
             return None
 
-    def put(self, key: str, row: dict[str, Any]) -> None:
-        """Store a row (atomically)."""
-        data = json.dumps({"row": row}, sort_keys=True).encode()
+    def put(self, key: str, row: dict[str, Any] | list[dict[str, Any]]) -> None:
+        """Store a row, or a trial's rows (atomically)."""
+        data = json.dumps({"row": row}, sort_keys=True, default=_to_json).encode()
         provenance.write_atomic(self.directory / f"{key}.json", data)
+
+
+def _to_json(value: Any) -> dict[str, str]:
+    if isinstance(value, bytes):
+        return {"$base64": base64.b64encode(value).decode("ascii")}
+    raise TypeError(f"a row value of type {type(value).__name__} cannot be cached")
+
+
+def _from_json(value: dict[str, Any]) -> Any:
+    return base64.b64decode(value["$base64"]) if value.keys() == {"$base64"} else value
 
 
 def _topic_map_text(topic_map: Path | None) -> str:

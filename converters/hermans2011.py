@@ -7,8 +7,9 @@ the instance's category, its 23 attributes and its seven affordances from the tr
 :data:`afford_data.schemas.HERMANS2011_IMAGES`. The texton and dense-SIFT histograms are not computed here: their
 vocabularies are learned on each split's training images (:func:`converters.hermans2011_features.fold_histograms`).
 
-Affordances are read from the parameters' ``affordances`` object (``{name: bool}``, the behaviour trials'
-outcomes); a recording without them (the recorder does not label yet) leaves them null.
+The seven affordances are not in a viewing session: they come from its behaviour session (``afford record
+hermans2011 --behaviours``, one attempt a trial; ``recorder.hermans2011_behaviours.affordances``). Joining them
+is not done here yet, so a converted table's affordance columns are null.
 
 Topics read (``/groundtruth/…`` never): ``/afford/trial``, ``/camera/color/image_raw`` (``Image`` rgb8 or
 ``CompressedImage``).
@@ -108,7 +109,7 @@ def _rgb(pixels: np.ndarray) -> np.ndarray:
 def _row(start: Any, parameters: dict[str, Any], view: int, rgb: np.ndarray) -> dict[str, Any]:
     """One picture's row: identity, factors, labels and the LAB histogram."""
     instance = parameters.get("instance") or start.object_id
-    attributes, affordances = parameters["attributes"], parameters.get("affordances") or {}
+    attributes = parameters["attributes"]
     row: dict[str, Any] = {
         "sample_id": f"{start.session}/{int(start.trial_index):05d}/{view:02d}",
         "protocol": PROTOCOL,
@@ -123,7 +124,7 @@ def _row(start: Any, parameters: dict[str, Any], view: int, rgb: np.ndarray) -> 
     for name in ATTRIBUTE_LABELS:
         value = attributes[name]
         row[name] = float(value) if name in CONTINUOUS_ATTRIBUTES else bool(value)
-    row |= {name: None if affordances.get(name) is None else bool(affordances[name]) for name in AFFORDANCE_LABELS}
+    row |= dict.fromkeys(AFFORDANCE_LABELS)  # from the behaviour session, not joined yet (module docstring)
     row |= {column: float(v) for column, v in zip(COLOUR_COLUMNS, lab_histogram(rgb), strict=True)}
     return row
 

@@ -5,8 +5,8 @@ The LAB histogram depends on the image alone and goes into the feature table. Te
 depend on a vocabulary learned by k-means on the *training* images of a split, so they are part of the split's
 fitted state: :func:`extract` computes an image's vocabulary-free descriptors once (:class:`ImageDescriptors`,
 cached by :class:`DescriptorCache`), and :class:`VisualVocabulary` (a scikit-learn transformer) is fitted on
-the training images' descriptors and maps any image to its two histograms. :func:`fold_histograms` is the one
-call a learner makes per split.
+the training images' descriptors and maps any image to its two histograms. :func:`split_views` (on a converted
+table) or :func:`fold_histograms` (on descriptors) is the one call a learner makes per split.
 
 Hand-written, as no library provides them: the Leung–Malik bank (Leung & Malik, IJCV 2001; the equations of
 Varma & Zisserman's ``makeLMfilters.m``) and the dense-SIFT keypoint grid (OpenCV computes the descriptors).
@@ -325,3 +325,17 @@ def fold_histograms(images: Sequence[ImageDescriptors], train: Sequence[int] | n
     vocabulary.fit([images[i] for i in np.asarray(train)])
     histograms = vocabulary.transform(images)
     return {"texton": histograms[:, :vocabulary.n_textons], "sift": histograms[:, vocabulary.n_textons:]}
+
+
+def split_views(feature_table: Any, train: Sequence[int] | np.ndarray, random_state: Any = None,
+                cache: DescriptorCache | None = None, vocabulary: VisualVocabulary | None = None
+                ) -> dict[str, np.ndarray]:
+    """The three histogram views of every row of a converted table (``HERMANS2011_IMAGES``: its ``image_png``
+    and ``colour`` columns) for one split: ``texton`` and ``sift`` from vocabularies fitted on the rows
+    ``train`` (:func:`fold_histograms`), ``colour`` as stored. What ``learners.hermans2011`` calls per fold in
+    place of a table's stored texton and SIFT views; pass one ``cache`` for all folds so each picture's
+    descriptors are extracted once."""
+    cache = cache or DescriptorCache()
+    images = cache.many(feature_table.table.column("image_png").to_pylist())
+    histograms = fold_histograms(images, train, random_state, vocabulary)
+    return {"texton": histograms["texton"], "colour": feature_table.view("colour"), "sift": histograms["sift"]}

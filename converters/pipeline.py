@@ -115,7 +115,7 @@ class ConversionSummary:
     seconds: float = 0.0
     allow_failures: bool = False
     samples: int | None = None
-    """Rows written, where a trial gives several (hermans2011); None: one a trial."""
+    """Rows written (a trial may give several: hermans2011); None: one a trial converted or cached."""
 
     @property
     def ok(self) -> bool:
@@ -320,7 +320,7 @@ class _Collector:
                                  failures=sorted(self.failures, key=lambda f: f.source),
                                  damaged=[Failure(s, r) for s, r in sorted(self.damaged.items())],
                                  allow_failures=allow_failures,
-                                 samples=len(self.kept) if len(self.kept) != sum(self.counts.values()) else None)
+                                 samples=len(self.kept))
 
     def _keep(self, label: str, row: dict[str, Any] | list[dict[str, Any]]) -> int:
         """Add ``row`` (1), or each of a trial's rows, unless its sample_id is taken: then the later trial fails

@@ -1,8 +1,9 @@
 """Why the simulated rig discovers more than the paper's three affordance categories: a sweep of the two
 trial noises of the mar2015 rig against the K that category discovery picks.
 
-For each (grasp turn, tracker noise) cell, ``--trials`` unrendered trials of every tool-pose run the
-protocol's eleven pulls (``recorder.mar2015.Trial`` without the camera: the same physics, the simulator's
+For each (grasp turn, tracker noise) cell, ``--trials`` unrendered trials of every tool-pose of v1's tools
+(``--tool-set ours``, the clean rig: v1 was recorded before the variability model) run the protocol's eleven
+pulls (``recorder.mar2015.Trial`` without the camera: the same physics, the simulator's
 displacements); the category discovery of ``learners.mar2015_categories`` (K = 2 … 11, ``--rounds`` rounds,
 both Davies–Bouldin variants) runs on their affordance vectors. Two controls run the same discovery on
 vectors of known structure: three categories (the rig's own hook-left, stick-front and hook-right mean
@@ -32,12 +33,19 @@ SEED = 2015
 BEGIN, END = "<!-- study:begin -->", "<!-- study:end -->"
 
 
+def rig() -> Any:
+    """The recorder config studied: datasets/mar2015/v1's tools, without trial-to-trial variability."""
+    from recorder import mar2015
+
+    return mar2015.make_config(tool_set="ours", variability="none")
+
+
 def affordance_vector(job: tuple[float, float, str, str, int]) -> list[float]:
     """The eleven simulator displacements (m) of one unrendered trial."""
     from recorder import mar2015
 
     turn, noise, tool, pose, seed = job
-    config = replace(mar2015.DEFAULT, grasp_turn_deg=turn, tracker_noise=noise).validate()
+    config = replace(rig(), grasp_turn_deg=turn, tracker_noise=noise).validate()
     trial = mar2015.Trial(config, tool, pose, seed, render=False)
     observer = mar2015.Unobserved()
     trial.settle(observer)
@@ -49,9 +57,8 @@ def affordance_vector(job: tuple[float, float, str, str, int]) -> list[float]:
 def cell(pool: ProcessPoolExecutor, turn: float, noise: float, trials: int, rounds: int) -> dict[str, Any]:
     """Affordance vectors and category discovery of one (grasp turn, tracker noise) cell."""
     from learners.mar2015_categories import CategoryDiscovery
-    from recorder import mar2015
 
-    tool_poses = mar2015.DEFAULT.tool_poses
+    tool_poses = rig().tool_poses
     seeds = np.random.SeedSequence(SEED).generate_state(trials * len(tool_poses))
     jobs = [(turn, noise, tool, pose, int(seeds[r * len(tool_poses) + i]))
             for r in range(trials) for i, (tool, pose) in enumerate(tool_poses)]

@@ -1,8 +1,8 @@
 """Regeneration of published versions: trial 0 recorded and converted again from the data card's command.
 
 The end-to-end check of the mechanism on a freshly published quick dataset, and of a drift it must catch, is in
-tests/test_reproduce.py (it reuses that test's reproduction); here are the comparison rule and the latest
-published version of each protocol, whose drift fails the default test run.
+tests/test_reproduce.py (it reuses that test's reproduction); here are the comparison rule and every
+published version: the latest of each protocol in the default test run, whose drift fails it; the older ones slow.
 """
 
 from __future__ import annotations
@@ -36,16 +36,23 @@ def test_numbers_agree_to_the_stated_tolerance_and_everything_else_exactly() -> 
     assert same_value(np.bool_(True), True) and not same_value(np.bool_(True), False)
 
 
-def _latest_versions() -> list[tuple[str, str]]:
-    root = datasets.default_root()
-    return [(protocol.name, datasets.versions(protocol.name)[-1]) for protocol in sorted(root.iterdir())
-            if protocol.is_dir() and datasets.versions(protocol.name)]
+def _published_versions() -> list[object]:
+    """Every published version; the latest of each protocol in the default run, the older ones (and the known
+    drifted, strict xfail) slow."""
+    root, params = datasets.default_root(), []
+    for protocol in sorted(p.name for p in root.iterdir() if p.is_dir()):
+        published = datasets.versions(protocol)
+        for version in published:
+            key = (protocol, version)
+            marks = [pytest.mark.slow] if key in DRIFTED or version != published[-1] else []
+            if key in DRIFTED:
+                marks.append(pytest.mark.xfail(reason=DRIFTED[key], strict=True))
+            params.append(pytest.param(*key, marks=marks, id=f"{protocol}-{version}"))
+    return params
 
 
-@pytest.mark.parametrize("protocol, version", [  # a drifted version is slow to confirm and known: marked slow
-    pytest.param(*key, marks=[pytest.mark.slow, pytest.mark.xfail(reason=DRIFTED[key], strict=True)])
-    if key in DRIFTED else key for key in _latest_versions()])
-def test_the_latest_published_version_regenerates_its_first_trial(protocol: str, version: str) -> None:
+@pytest.mark.parametrize("protocol, version", _published_versions())
+def test_a_published_version_regenerates_its_first_trial(protocol: str, version: str) -> None:
     result = regenerate_first_trial(datasets.default_root() / protocol / version)
     assert result.compared > 10
     assert not result.differences, "; ".join(map(str, result.differences[:5]))

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from afford_data import pipeline
 from afford_data.errors import InputError, ValidationFailed
 from afford_data.schemas import RIDGE2009, RIDGE2013, RIDGE2013_REDUCED
 from afford_data.splits import repeated_permutation_kfold
@@ -156,3 +157,11 @@ def test_two_workers_write_the_same_bytes(table_path: Path, quick, tmp_path: Pat
     out, _ = quick
     learn(tmp_path, table=table_path, quick=True, seed=3, workers=2)
     assert (tmp_path / "results.json").read_bytes() == (out / "results.json").read_bytes()
+
+
+def test_the_cli_options_reach_the_learner(table_path: Path, quick, tmp_path: Path) -> None:
+    _, default = quick
+    results = pipeline.learn("ridge2013", tmp_path, table=table_path, quick=True, seed=3, phase_shift=0.5,
+                             class_discovery="vote", workers=None, categories=None)
+    assert (default["config"]["phase_shift"], default["config"]["class_discovery"]) == (0.1, "xmeans")
+    assert (results["config"]["phase_shift"], results["config"]["class_discovery"]) == (0.5, "vote")

@@ -176,8 +176,10 @@ class Config:
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> Config:
-        """The inverse of :meth:`to_json` (a config without ``variability`` was recorded before the model: none)."""
-        return cls(**{"variability": "none", **data, "tools": tuple(data["tools"]), "poses": tuple(data["poses"]),
+        """The inverse of :meth:`to_json` (a config without ``variability`` was recorded before the model: none;
+        one without ``tool_set`` before the paper's tools existed: ours)."""
+        return cls(**{"variability": "none", "tool_set": "ours", **data, "tools": tuple(data["tools"]),
+                      "poses": tuple(data["poses"]),
                       "resolution": tuple(data["resolution"])})
 
     def validate(self) -> Config:

@@ -182,3 +182,10 @@ def test_a_paper_session_converts_to_75_tool_features_and_measured_effects(tmp_p
     assert not np.allclose(features[0], features[1])  # a blade and an L-stick look different
     truth = [t["groundtruth_displacements_m"] for t in json.loads((session / "session.json").read_text())["trials"]]
     assert np.allclose(np.asarray(table.view("effect")), truth, atol=0.01)
+
+
+def test_a_session_config_from_before_the_tool_sets_reads_as_ours() -> None:
+    old = mar2015.make_config(tool_set="ours", variability="none").to_json()
+    del old["tool_set"], old["variability"]
+    assert mar2015.Config.from_json(old).tool_set == "ours"
+    assert mar2015.Config.from_json(mar2015.DEFAULT.to_json()) == mar2015.DEFAULT

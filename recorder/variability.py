@@ -212,9 +212,8 @@ class VariabilityModel:
         """``drawn`` with the values outside :attr:`only` back at their nominal."""
         if self.only is None:
             return drawn
-        nominal = {value.name: float(value.nominal) for value in self.values}
-        return {name: (number if name.split(".", 1)[0] in self.only else nominal[name])
-                for name, number in drawn.items()}
+        held = {value.name: float(value.nominal) for value in self.values if value.group not in self.only}
+        return {name: held.get(name, number) for name, number in drawn.items()}
 
     def session_generator(self, session_seed: int, trial_index: int) -> np.random.Generator:
         """The generator of the lighting session trial ``trial_index`` belongs to."""

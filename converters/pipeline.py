@@ -334,21 +334,25 @@ class _Collector:
 
 
 def discover(inputs: Iterable[Path], auxiliary: tuple[str, ...] = ()) -> tuple[list[_Input], list[Failure]]:
-    """The bags among ``inputs`` (sorted within each directory, those named in ``auxiliary`` left out) and the
-    unfinished ``*.part`` recordings.
+    """The bags among ``inputs`` (sorted within each directory, those named in ``auxiliary`` left out, also
+    when given by name: the converter reads them beside the trials) and the unfinished ``*.part`` recordings.
 
     A directory with ``metadata.yaml`` is one rosbag2 bag; any other directory is a session whose bag
-    files and rosbag2 subdirectories are taken. A path that does not exist, or a directory without any
-    recording, raises InputError.
+    files and rosbag2 subdirectories are taken. A path that does not exist, a directory without any
+    recording, or inputs that are all auxiliary bags raise InputError.
     """
     found: list[_Input] = []
     failures: list[Failure] = []
+    skipped: list[Path] = []
     for given in inputs:
         path = Path(given)
         if not path.exists():
             raise InputError(f"{path} does not exist")
         if path.is_file() or (path / "metadata.yaml").is_file():
-            found.append(_Input(path, path.name))
+            if path.name in auxiliary:
+                skipped.append(path)
+            else:
+                found.append(_Input(path, path.name))
             continue
         before = len(found) + len(failures)
         for member in sorted(m for m in path.iterdir() if m.name not in auxiliary):
@@ -361,6 +365,9 @@ def discover(inputs: Iterable[Path], auxiliary: tuple[str, ...] = ()) -> tuple[l
         if len(found) + len(failures) == before:
             raise InputError(f"{path} holds no recordings or bags ({', '.join(BAG_SUFFIXES)} files or "
                              "rosbag2 directories)")
+    if skipped and not found and not failures:
+        raise InputError(f"{skipped[0]} holds no trials (it is read beside them, as {skipped[0].name}); "
+                         "give the trials or their session directory")
     return found, failures
 
 

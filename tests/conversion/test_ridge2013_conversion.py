@@ -330,6 +330,21 @@ def test_a_session_converts_into_a_table_that_passes_doctor(session: Path, tmp_p
     assert recorded["source"] == f"{session.name}/calibration.mcap" and recorded["residual_rms_m"] < CALIBRATION_RMS_M
 
 
+def test_a_calibration_bag_given_by_name_is_read_as_the_calibration_not_a_trial(
+        session: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "t.parquet"
+    assert main(["convert", str(session / "calibration.mcap"), str(session / "trial-00000.mcap"),
+                 "--protocol", "ridge2013", "--out", str(out)]) == 0  # no "failed: calibration.mcap"
+    assert len(read_table(out)) == 1
+    capsys.readouterr()
+    assert main(["convert", str(session / "calibration.mcap"), "--protocol", "ridge2013",
+                 "--out", str(tmp_path / "alone.parquet")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"afford: error: {session / 'calibration.mcap'} holds no trials (it is read beside them, as "
+                   "calibration.mcap); give the trials or their session directory"]
+    assert not (tmp_path / "alone.parquet").exists()
+
+
 def test_trials_without_their_calibration_are_one_error_line(session: Path, tmp_path: Path,
                                                             capsys: pytest.CaptureFixture) -> None:
     lonely = tmp_path / "lonely"

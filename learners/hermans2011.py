@@ -18,7 +18,10 @@ learning curves over training sizes 10 … 260 with the rest as test, 5 random s
 per-affordance accuracy at the largest size (Fig. 8), and novel categories: each category held out in turn,
 300 training images from the other five, 5 draws (Fig. 10); trivial baselines beside every table.
 
-**Table contract** (``afford_data.schemas.HERMANS2011``; one row per image):
+**Table contract**: one row per image, either what ``afford convert`` writes
+(``afford_data.schemas.HERMANS2011_IMAGES``: the picture as ``image_png`` and the ``colour`` view; the texton and
+SIFT histograms are then built per fold, below) or a table with all three views stored
+(``afford_data.schemas.HERMANS2011``, e.g. a user's own features; used as given):
 
 - factors: ``category`` (ball, book, box, container, shoe, towel), ``instance`` (object id), ``image``
   (the image file, relative to the dataset directory);
@@ -31,6 +34,17 @@ per-affordance accuracy at the largest size (Fig. 8), and novel categories: each
   ``height_cm``, ``width_cm`` (the footprint's diameter), ``weight_kg``;
 - affordance labels, bool: ``pushable``, ``rollable`` (shove / push-roll), ``graspable``, ``liftable``,
   ``dragable`` (the paper's spelling), ``carryable``, ``traversable`` (the paper's Fig. 8 names).
+
+**Vocabularies per fold** (an images table): the texton (256 words) and dense-SIFT (512 words) vocabularies are
+fitted on each fold's training images only (``converters.hermans2011_features.fold_histograms``); test images are
+only mapped to words. Each picture's descriptors are extracted once per run and kept on disk
+(``DescriptorCache``, ``<out>/descriptors/`` unless ``cache`` names another directory, so a second run reads them).
+What keeps ~160 vocabulary fits affordable (measured with ``bench/bench_hermans2011_learn.py``): k-means is
+MiniBatchKMeans on at most ``MAX_FIT_DESCRIPTORS`` descriptors of the fold's training images, and each image's
+histograms count an evenly spaced sample of at most ``MAX_IMAGE_DESCRIPTORS`` of its texton pixels and of its
+SIFT keypoints (of ~10 000 and ~22 000 at 768 × 480): assigning every descriptor of 375 images to its word took
+~30 s of CPU per fold, ~80 min per run. Both are in ``results.json`` → ``provenance`` → ``vocabulary``.
+``workers`` processes share the folds (and the extraction); results do not depend on it.
 
 Assumptions where the paper is silent (all parameters): C = 1 (SVM-light's default, 1 / mean K(x, x), for a
 kernel with K(x, x) = 1; ``log2_C`` with several values chooses C by cross-validation instead), SVR
@@ -107,6 +121,9 @@ PAPER: dict[str, float | None] = {
     "novel_mean_attribute": None, "novel_mean_dp": None,
 }
 QUICK = {"train_sizes": "smallest and largest", "n_repeats": 2, "novel_repeats": 1}
+FEATURE_COLUMNS = [f"{view}_{i:03d}" for view, size in VIEWS.items() for i in range(size)]
+MAX_FIT_DESCRIPTORS = 20_000  # per vocabulary and fold; k-means' cost hardly depends on it (its steps do)
+MAX_IMAGE_DESCRIPTORS = 2_000  # per image and kind, counted in its histograms (module docstring)
 
 Method = Literal["svm", "knn"]
 
@@ -501,46 +518,49 @@ def train_sizes(n_rows: int) -> list[int]:
 
 
 def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, quick: bool = False,
-          seed: int = 0) -> dict[str, Any]:
+          seed: int = 0, workers: int = 1, cache: Path | None = None) -> dict[str, Any]:
     """The paper's §VI evaluation on a hermans2011 table: Figs 6–10 and the trivial baselines.
 
     With ``dataset`` (a published ``datasets/hermans2011/<version>/`` directory) its ``features.parquet`` (or
     ``table`` if given) is evaluated on ``splits/train-sizes.json`` and ``splits/leave-one-category-out.json``,
     refused when the table changed; with only ``table`` the same splits are generated
     (:func:`published_splits`). ``quick`` keeps the smallest and the largest training size, 2 draws of each and
-    1 draw per novel category. Writes ``results.json`` (same inputs and seed → same bytes), ``results.md`` and
-    ``figures/*.png`` under ``out``; returns the results.
+    1 draw per novel category. On an images table each fold fits its own texton and SIFT vocabularies on its
+    training images; ``cache`` is where each picture's descriptors are kept (default ``out/descriptors``).
+    ``workers`` processes share the folds (results do not depend on it). Writes ``results.json`` (same inputs
+    and seed → same bytes), ``results.md`` and ``figures/*.png`` under ``out``; returns the results.
     """
+    from afford_data.executors import make_executor
     from afford_data.provenance import collect, write_atomic
 
     feature_table, splits = _load(dataset, table)
-    data = _arrays(feature_table)
+    out = Path(out)
+    inputs = {"table": str(Path(feature_table.path).resolve()), "sha256": feature_table.sha256,
+              "cache": None if _stored_views(feature_table) else str(Path(cache or out / "descriptors").resolve())}
     curve = _select_curve(splits["learning_curve"][0].folds, quick)
     novel = _select_novel(splits["novel"][0].folds, feature_table, quick)
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(len(curve) + len(novel))]
     largest = max(len(fold.train) for fold in curve)
+    tasks = [{"source": inputs, "kind": kind, "name": fold.name, "seed": fold_seed,
+              "train": feature_table.rows(fold.train), "test": feature_table.rows(fold.test)}
+             for kind, folds, fold_seeds in (("curve", curve, seeds[:len(curve)]), ("novel", novel, seeds[len(curve):]))
+             for fold, fold_seed in zip(folds, fold_seeds, strict=True)]
+    for task in tasks:
+        task["baselines"] = task["kind"] == "novel" or len(task["train"]) == largest
 
-    curve_records, novel_records = [], []
-    with config_context(assume_finite=True, skip_parameter_validation=True):  # hundreds of small fits; checked
-        for fold, fold_seed in tracked(zip(curve, seeds[:len(curve)], strict=True), "learn hermans2011 learning curves",
-                                       unit="fold"):
-            train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
-            record = {"name": fold.name, "n_train": len(train), "n_test": len(test),
-                      **_curve_fold(data, train, test, fold_seed)}
-            if len(train) == largest:
-                record["baselines"], record["stumps"] = _baseline_fold(data, train, test, feature_table)
-            curve_records.append(record)
-        for fold, fold_seed in tracked(zip(novel, seeds[len(curve):], strict=True),
-                                       "learn hermans2011 novel categories", unit="fold"):
-            train, test = feature_table.rows(fold.train), feature_table.rows(fold.test)
-            record = {"name": fold.name, "held_out": str(data["categories"][test[0]]), "n_train": len(train),
-                      "n_test": len(test), **_novel_fold(data, train, test, fold_seed)}
-            record["baselines"], record["stumps"] = _baseline_fold(data, train, test, feature_table,
-                                                                   affordances_only=True)
-            novel_records.append(record)
+    _LOADED.clear()
+    try:
+        with make_executor("local", workers=workers, native_threads=1) as executor:
+            if inputs["cache"] is not None:
+                _extract_all(executor, feature_table, inputs["cache"])
+            records = _run_all(executor, tasks)
+    finally:
+        _LOADED.clear()
+    curve_records = [r for r, task in zip(records, tasks, strict=True) if task["kind"] == "curve"]
+    novel_records = [r for r, task in zip(records, tasks, strict=True) if task["kind"] == "novel"]
 
     metrics, baseline_scores = _metrics([r for r in curve_records if r["n_train"] == largest], novel_records)
-    edges = [{"svm_edge": r["svm_edge"]} for r in (*curve_records, *novel_records)]
+    edges = [{"svm_edge": r["svm_edge"]} for r in records]
     results = {
         "protocol": PROTOCOL,
         "metrics": metrics,
@@ -553,12 +573,17 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
                       "provenance": feature_table.provenance},
             "splits": {key: {"name": split.name, "generator": split.generator, "source": source,
                              "table_sha256": split.table_sha256} for key, (split, source) in splits.items()},
+            "vocabulary": _vocabulary_provenance(inputs["cache"] is None),
         }),
         "config": {
             "seed": seed, "quick": quick, "largest_train_size": largest,
             "train_sizes": sorted({r["n_train"] for r in curve_records}),
             "std": "population (ddof=0) over folds",
-            "seeds": "numpy SeedSequence(seed).spawn(n_folds): one per fold, learning-curve folds first",
+            "seeds": "numpy SeedSequence(seed).spawn(n_folds): one per fold, learning-curve folds first; a fold's "
+                     "vocabularies are seeded with SeedSequence([its seed, 1])",
+            "histograms": "the table's stored texton, colour and sift views" if inputs["cache"] is None else
+                          "texton and sift: bags of words fitted on each fold's training images only (provenance → "
+                          "vocabulary); colour: the table's LAB view",
             "learner": {k: list(v) if isinstance(v, tuple) else v
                         for k, v in AttributeAffordanceClassifier().get_params().items() if k != "random_state"},
             "accuracy": "per affordance: the fraction of test images whose affordance is predicted right; total: "
@@ -577,23 +602,139 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
     }
     if quick:
         results["note"] = _quick_note(results)
-    out = Path(out)
     write_atomic(out / "results.json", (json.dumps(results, indent=2, allow_nan=False) + "\n").encode())
     figures = _figures(out / "figures", results)
     write_atomic(out / "results.md", _report(results, figures).encode())
     return results
 
 
+# --- the folds, in this process or in workers ----------------------------------------------------------------
+
+_LOADED: dict[tuple[str, str], dict[str, Any]] = {}
+"""The run's table as arrays, read once per process (a worker reads it at its first fold)."""
+
+
+def _stored_views(feature_table: Any) -> bool:
+    """Whether the table holds the texton and SIFT views itself (else they are built per fold from its images)."""
+    return {"texton", "sift"} <= set(feature_table.views)
+
+
+def _vocabulary_provenance(stored: bool) -> dict[str, Any] | None:
+    """The vocabulary and descriptor parameters of an images table's folds (None: the table's own views)."""
+    if stored:
+        return None
+    from converters.hermans2011_features import PARAMS
+
+    return {"fitted_on": "each fold's training images only (converters.hermans2011_features.fold_histograms)",
+            "n_textons": VIEWS["texton"], "n_sift_words": VIEWS["sift"], "kmeans": "MiniBatchKMeans, k-means++",
+            "max_fit_descriptors": MAX_FIT_DESCRIPTORS, "max_image_descriptors": MAX_IMAGE_DESCRIPTORS,
+            "descriptors": {k: v for k, v in PARAMS.as_dict().items() if k != "max_fit_descriptors"},
+            "descriptor_cache": "DescriptorCache, <sha256 of image and parameters>.npz (default out/descriptors)"}
+
+
+def _extract_all(executor: Any, feature_table: Any, cache: str) -> None:
+    """Every picture's descriptors into the on-disk ``cache``, once, shared by the executor's workers."""
+    tasks = [{"cache": cache, "image": image} for image in feature_table.table.column("image_png").to_pylist()]
+    for outcome in tracked(executor.imap_unordered(_extract_one, tasks), "learn hermans2011 descriptors",
+                           unit="image", total=len(tasks)):
+        if not outcome.ok:
+            raise RuntimeError(f"{PROTOCOL} descriptors of {feature_table.sample_ids[outcome.index]} failed: "
+                               f"{outcome.error}")
+
+
+def _extract_one(task: dict[str, Any]) -> None:
+    from converters.hermans2011_features import DescriptorCache
+
+    DescriptorCache(Path(task["cache"])).get(task["image"])
+
+
+def _run_all(executor: Any, tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """:func:`_run_fold` of every task, in task order."""
+    records: list[dict[str, Any] | None] = [None] * len(tasks)
+    for outcome in tracked(executor.imap_unordered(_run_fold, tasks), "learn hermans2011", unit="fold",
+                           total=len(tasks)):
+        if not outcome.ok:
+            raise RuntimeError(f"{PROTOCOL} fold {tasks[outcome.index]['name']} failed: {outcome.error}")
+        records[outcome.index] = outcome.value
+    return [record for record in records if record is not None]
+
+
+def _run_fold(task: dict[str, Any]) -> dict[str, Any]:
+    """One fold's record: a learning-curve fold (with the baselines at the largest size) or a novel-category
+    fold (always with them)."""
+    train, test, seed = task["train"], task["test"], task["seed"]
+    with config_context(assume_finite=True, skip_parameter_validation=True):  # hundreds of small fits; checked
+        data = _fold_data(_data(task["source"]), train, seed)
+        record = {"name": task["name"]}
+        if task["kind"] == "novel":
+            record["held_out"] = str(data["categories"][test[0]])
+        record |= {"n_train": len(train), "n_test": len(test),
+                   **(_curve_fold if task["kind"] == "curve" else _novel_fold)(data, train, test, seed)}
+        if task["baselines"]:
+            record["baselines"], record["stumps"] = _baseline_fold(data, train, test,
+                                                                   affordances_only=task["kind"] == "novel")
+    return record
+
+
+def _data(source: dict[str, Any]) -> dict[str, Any]:
+    """The arrays of the run's table (:func:`_arrays`), with an images table's bounded descriptors."""
+    key = (source["table"], source["sha256"])
+    if key not in _LOADED:
+        from afford_data.tables import read_table
+
+        feature_table = read_table(source["table"])
+        if feature_table.sha256 != source["sha256"]:
+            raise RuntimeError(f"{source['table']} changed during the run")
+        data = _arrays(feature_table)
+        if source["cache"] is not None:
+            data["descriptors"] = _descriptors(feature_table.table.column("image_png").to_pylist(),
+                                               Path(source["cache"]))
+        _LOADED.clear()
+        _LOADED[key] = data
+    return _LOADED[key]
+
+
+def _descriptors(images: Sequence[bytes], cache: Path) -> list[Any]:
+    """Each picture's cached descriptors, each kind bounded to ``MAX_IMAGE_DESCRIPTORS`` evenly spaced ones.
+    One ``DescriptorCache`` per image: a shared one would hold every image's full descriptors in memory."""
+    from converters.hermans2011_features import DescriptorCache, ImageDescriptors
+
+    def bounded(rows: np.ndarray) -> np.ndarray:
+        if len(rows) <= MAX_IMAGE_DESCRIPTORS:
+            return rows
+        return np.ascontiguousarray(rows[np.linspace(0, len(rows) - 1, MAX_IMAGE_DESCRIPTORS).round().astype(int)])
+
+    found = [DescriptorCache(cache).get(image) for image in images]
+    return [ImageDescriptors(bounded(d.texton), bounded(d.sift)) for d in found]
+
+
+def _fold_data(data: dict[str, Any], train: np.ndarray, seed: int) -> dict[str, Any]:
+    """``data`` with the fold's histograms ``X`` and their per-channel χ² distances: the table's own, or
+    (images table) texton and SIFT from vocabularies fitted on the ``train`` rows beside the stored colour."""
+    if "descriptors" not in data:
+        return data
+    from converters.hermans2011_features import VisualVocabulary, fold_histograms
+
+    vocabulary = VisualVocabulary(VIEWS["texton"], VIEWS["sift"], max_fit_descriptors=MAX_FIT_DESCRIPTORS)
+    vocabulary_seed = int(np.random.SeedSequence([seed, 1]).generate_state(1)[0])
+    histograms = fold_histograms(data["descriptors"], train, vocabulary_seed, vocabulary)
+    X = np.hstack([histograms["texton"], data["colour"], histograms["sift"]])
+    return {**data, "X": X, "channels": chi2_channel_distances(X, CHANNEL_SIZES)}
+
+
 def _arrays(feature_table: Any) -> dict[str, Any]:
-    """Histograms side by side, attributes (binary first), affordances (0/1) and categories of every row, and
-    the per-channel χ² distances between all rows (computed once; each fold weights its slice)."""
-    X = np.hstack([feature_table.view(view) for view in VIEWS])
-    return {
-        "X": X, "channels": chi2_channel_distances(X, CHANNEL_SIZES),
+    """Attributes (binary first), affordances (0/1) and categories of every row; with stored views their
+    histograms side by side and the per-channel χ² distances between all rows (computed once; each fold
+    weights its slice), else the colour view (the rest is built per fold)."""
+    data = {
         "A": np.column_stack([feature_table.column(name).astype(np.float64) for name in ATTRIBUTES]),
         "Y": np.column_stack([feature_table.column(name).astype(np.int64) for name in AFFORDANCES]),
         "categories": feature_table.column(GROUP_COLUMN).astype(str),
     }
+    if not _stored_views(feature_table):
+        return data | {"colour": feature_table.view("colour")}
+    X = np.hstack([feature_table.view(view) for view in VIEWS])
+    return data | {"X": X, "channels": chi2_channel_distances(X, CHANNEL_SIZES)}
 
 
 def _select_curve(folds: Sequence[Any], quick: bool) -> list[Any]:
@@ -695,13 +836,13 @@ def _novel_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, seed:
             "svm_edge": _edges(attribute, dp)}
 
 
-def _baseline_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, feature_table: Any, *,
+def _baseline_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, *,
                    affordances_only: bool = False) -> tuple[dict[str, dict[str, float]], dict[str, Any]]:
     """Each trivial baseline's score per target (affordance and category accuracy, binary attribute error,
     continuous attribute MAE), fitted on the training part's histograms only; each target's stump rule.
     The 1-NN baselines of all targets share one neighbour search (the 1-NN regressor fitted on row numbers)."""
     X, A, Y = data["X"], data["A"], data["Y"]
-    features = [column for view in VIEWS for column in feature_table.views[view]]
+    features = FEATURE_COLUMNS
     targets: dict[str, tuple[np.ndarray, str]] = {name: (Y[:, i], "accuracy") for i, name in enumerate(AFFORDANCES)}
     if not affordances_only:
         targets["category"] = (data["categories"], "accuracy")
@@ -785,19 +926,21 @@ def _curves(records: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def check_table(feature_table: Any) -> None:
-    """Refuse (one line) a table this experiment cannot run on: not a hermans2011 table, not its schema, rows
-    not uniquely identified, a histogram with missing or negative values or not summing to 1, a missing label,
-    fewer than two categories. ``publish`` runs the same check, so every published hermans2011 dataset is
-    learnable."""
+    """Refuse (one line) a table this experiment cannot run on: not a hermans2011 table, neither of its schemas
+    (``HERMANS2011_IMAGES``, what the converter writes, or ``HERMANS2011`` with every view stored), rows not
+    uniquely identified, a stored histogram with missing or negative values or not summing to 1, a picture
+    missing or not PNG / JPEG, a missing label, fewer than two categories. ``publish`` runs the same check, so
+    every published hermans2011 dataset is learnable."""
     from afford_data.errors import InputError, ValidationFailed
-    from afford_data.schemas import HERMANS2011
+    from afford_data.schemas import HERMANS2011, HERMANS2011_IMAGES
     from afford_data.tables import validate_table
 
     where = feature_table.path or "table"
     if feature_table.protocol != PROTOCOL:
         raise InputError(f"{where}: a {feature_table.protocol} table, not {PROTOCOL}")
-    validate_table(feature_table, HERMANS2011)
-    for view in VIEWS:
+    stored = _stored_views(feature_table)
+    validate_table(feature_table, HERMANS2011 if stored else HERMANS2011_IMAGES)
+    for view in VIEWS if stored else ("colour",):
         H = feature_table.view(view)
         bad = int((~np.isfinite(H) | (H < 0)).any(axis=1).sum())
         unnormalised = int((np.abs(np.nansum(H, axis=1) - 1.0) > 1e-6).sum())
@@ -805,6 +948,12 @@ def check_table(feature_table: Any) -> None:
             raise ValidationFailed(f"{where}: {bad or unnormalised} rows of the {view} view are not histograms "
                                    f"({'missing or negative values' if bad else 'not summing to 1'}); {PROTOCOL} "
                                    "needs every view of every image")
+    if not stored:
+        images = feature_table.table.column("image_png").to_pylist()
+        unreadable = sum(not (image or b"").startswith((b"\x89PNG\r\n\x1a\n", b"\xff\xd8\xff")) for image in images)
+        if unreadable:
+            raise ValidationFailed(f"{where}: {unreadable} rows without a PNG or JPEG picture in image_png; "
+                                   f"{PROTOCOL} learns its texton and SIFT vocabularies from every image")
     for name in (*ATTRIBUTES, *AFFORDANCES):
         missing = feature_table.table.column(name).null_count
         if missing:

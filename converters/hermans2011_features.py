@@ -9,7 +9,8 @@ the training images' descriptors and maps any image to its two histograms. :func
 table) or :func:`fold_histograms` (on descriptors) is the one call a learner makes per split.
 
 Hand-written, as no library provides them: the Leung–Malik bank (Leung & Malik, IJCV 2001; the equations of
-Varma & Zisserman's ``makeLMfilters.m``) and the dense-SIFT keypoint grid (OpenCV computes the descriptors).
+Varma & Zisserman's ``makeLMfilters.m``) and dense SIFT (OpenCV's descriptor, computed vlfeat-dsift style for the
+whole grid at once: OpenCV's own ``SIFT.compute`` takes 13 s an image, and vlfeat is not installable from PyPI).
 """
 
 from __future__ import annotations
@@ -55,6 +56,9 @@ class FeatureParams:
     """Keypoint diameters of the four scales (paper: four scales; their sizes are not given)."""
     max_fit_descriptors: int = 50_000
     """k-means samples at most this many descriptors of the training images per vocabulary."""
+    version: int = 2
+    """The descriptor algorithms' version, in the cache key and the provenance: 1 was OpenCV's ``SIFT.compute``,
+    2 the hand-written :func:`dense_sift` (phow-style smoothing per cell size)."""
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready parameters."""
@@ -139,24 +143,106 @@ def lab_histogram(rgb: np.ndarray, bins: tuple[int, int, int] = LAB_BINS) -> np.
     return hist / hist.sum()
 
 
-_SIFT = cv2.SIFT_create()
+SIFT_BIN_FACTOR = 1.5
+"""A keypoint of size s gets 4 × 4 spatial bins ``SIFT_BIN_FACTOR`` · s pixels wide: OpenCV's geometry (its
+``SIFT_DESCR_SCL_FCTR`` 3 × the keypoint's scale s / 2), so the descriptors are the ones ``SIFT.compute`` gave."""
+SIFT_SMOOTHING = 6.0
+"""For bins b pixels wide the image is smoothed by σ = √((b / ``SIFT_SMOOTHING``)² − 0.5²) before its gradients
+are taken (vlfeat ``vl_phow``'s magnif 6; 0.5 the camera's own blur)."""
+SIFT_WINDOW = 2.0
+"""σ of the Gaussian window centred on the keypoint that weights every pixel, in bins (OpenCV's d / 2)."""
+SIFT_CLIP = 0.2
+SIFT_SCALE = 512.0
+"""SIFT normalisation: unit L2 norm, components clipped at ``SIFT_CLIP``, unit norm again, × ``SIFT_SCALE`` and
+saturated to 0–255 (OpenCV's ``SIFT_DESCR_MAG_THR`` and ``SIFT_INT_DESCR_FCTR``)."""
+SIFT_ORIENTATIONS = 8
+SIFT_CELLS = 4
+
+
+def sift_grid(shape: tuple[int, int], step: float, sizes: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    """The dense grid's keypoint centres: columns ``xs`` and rows ``ys`` every ``step`` pixels, inset by half the
+    largest size (each keypoint's disc lies inside the image; the descriptor's bins reach further)."""
+    margin = max(sizes) / 2
+    height, width = shape
+    return np.arange(margin, width - margin + 1e-9, step), np.arange(margin, height - margin + 1e-9, step)
+
+
+def orientation_energy(image: np.ndarray, sigma: float) -> np.ndarray:
+    """The gradient magnitude of ``image`` (H, W) float32 smoothed by ``sigma``, shared between the two nearest
+    of 8 orientation bins by linear interpolation: (8, H, W) float32. Bin k holds gradients pointing k · 45°
+    counterclockwise from +x as the picture is seen (rows grow downwards; OpenCV's convention). Central
+    differences, zero on the border pixels (OpenCV's SIFT skips them)."""
+    smooth = cv2.GaussianBlur(image, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE) if sigma > 0 else image
+    dx = np.zeros_like(smooth)
+    dy = np.zeros_like(smooth)
+    dx[1:-1, 1:-1] = smooth[1:-1, 2:] - smooth[1:-1, :-2]
+    dy[1:-1, 1:-1] = smooth[:-2, 1:-1] - smooth[2:, 1:-1]  # upwards
+    magnitude = np.hypot(dx, dy)
+    position = np.arctan2(dy, dx) * np.float32(SIFT_ORIENTATIONS / (2 * np.pi)) % SIFT_ORIENTATIONS
+    energy = np.empty((SIFT_ORIENTATIONS, *image.shape), dtype=np.float32)
+    for k in range(SIFT_ORIENTATIONS):  # eight whole-image passes
+        distance = np.abs(position - k)
+        distance = np.minimum(distance, SIFT_ORIENTATIONS - distance)  # around the circle
+        energy[k] = np.maximum(1 - distance, 0) * magnitude
+    return energy
+
+
+def _cell_weights(centres: np.ndarray, bin_size: float, length: int) -> np.ndarray:
+    """(n · 4, length): for each keypoint coordinate in ``centres`` (n,) and each of its 4 cells along one axis,
+    every pixel's weight along that axis: its bilinear share of the cell (the triangle 1 − |t| / b around the
+    cell centre) times the Gaussian window around the keypoint (separable, so a descriptor is two products)."""
+    pixels = np.arange(length)
+    offset = pixels - centres[:, None]  # (n, length): from the keypoint
+    window = np.exp(-0.5 * (offset / (SIFT_WINDOW * bin_size)) ** 2)
+    cells = (np.arange(SIFT_CELLS) - (SIFT_CELLS - 1) / 2) * bin_size
+    triangle = np.maximum(1 - np.abs(offset[:, None, :] - cells[:, None]) / bin_size, 0)  # (n, 4, length)
+    return (triangle * window[:, None, :]).reshape(-1, length).astype(np.float32)
+
+
+def sift_normalise(histograms: np.ndarray) -> np.ndarray:
+    """SIFT's normalisation of raw (n, 128) histograms to uint8: unit L2 norm, clip at ``SIFT_CLIP``, unit norm
+    again, × ``SIFT_SCALE`` rounded and saturated to 0–255 (an all-zero histogram stays zero)."""
+    norms = np.sqrt(np.einsum("ij,ij->i", histograms, histograms))[:, None]
+    clipped = np.minimum(histograms, SIFT_CLIP * norms)
+    scale = SIFT_SCALE / np.maximum(np.sqrt(np.einsum("ij,ij->i", clipped, clipped)), 1e-12)[:, None]
+    return np.clip(np.rint(clipped * scale), 0, 255).astype(np.uint8)
+
+
+def cell_histograms(energy: np.ndarray, xs: np.ndarray, ys: np.ndarray, bin_size: float) -> np.ndarray:
+    """The raw SIFT histograms (n, 128) float32 of the keypoints at every (``ys`` row, ``xs`` column), row-major,
+    from an image's orientation energy (8, H, W): each pixel's energy goes to its 4 × 4 cells ``bin_size`` wide
+    by bilinear shares, weighted by the Gaussian window. Components (row cell, column cell, orientation), as
+    OpenCV's. The separable triangle filter evaluated only at the cells' centres: two matrix products."""
+    rows = _cell_weights(ys, bin_size, energy.shape[1])  # (n_y · 4, H)
+    columns = _cell_weights(xs, bin_size, energy.shape[2])  # (n_x · 4, W)
+    with threadpool_limits(1):  # as in BagOfWords: more BLAS threads only spin on 2 busy cores (3x the CPU)
+        cells = rows @ energy @ columns.T  # (8, n_y · 4, n_x · 4)
+    cells = cells.reshape(SIFT_ORIENTATIONS, len(ys), SIFT_CELLS, len(xs), SIFT_CELLS)
+    return cells.transpose(1, 3, 2, 4, 0).reshape(-1, SIFT_CELLS * SIFT_CELLS * SIFT_ORIENTATIONS)
 
 
 def dense_sift(gray: np.ndarray, step: int = PARAMS.sift_step,
                sizes: Sequence[float] = PARAMS.sift_sizes) -> np.ndarray:
-    """SIFT descriptors (n, 128) uint8 on a regular grid: every ``step`` pixels in x and y, at each keypoint
-    size in ``sizes``, the grid inset by half the largest size so every patch lies inside the image; orientation
-    fixed at 0 (dense SIFT is not rotation-normalised). OpenCV's descriptor values are integers 0–255."""
-    image = np.ascontiguousarray(gray, dtype=np.uint8)
-    margin = max(sizes) / 2
-    height, width = image.shape
-    xs = np.arange(margin, width - margin + 1e-9, step)
-    ys = np.arange(margin, height - margin + 1e-9, step)
-    keypoints = [cv2.KeyPoint(float(x), float(y), float(size), 0.0) for size in sizes for y in ys for x in xs]
-    _, descriptors = _SIFT.compute(image, keypoints)
-    if descriptors is None:
+    """SIFT descriptors (n, 128) uint8 on the regular grid of :func:`sift_grid`, size-major, then rows, then
+    columns; orientation fixed at 0 (dense SIFT is not rotation-normalised). Cells ``SIFT_BIN_FACTOR`` · size
+    wide reach past the image for keypoints near its edge, where gradients count as zero (as in OpenCV).
+
+    Written by hand, vlfeat-dsift style: OpenCV's ``SIFT.compute`` walks every pixel of every keypoint's window
+    (13 s an image at 768 × 480), and vlfeat's dsift (cyvlfeat) has no wheel and does not build from PyPI. Per
+    size, the image smoothed for the cell size (``SIFT_SMOOTHING``) gives its orientation energy once
+    (:func:`orientation_energy`), every keypoint's cells are read from it at once (:func:`cell_histograms`),
+    and :func:`sift_normalise` makes the descriptors. With OpenCV's smoothing instead (σ 1.52 for every size)
+    the descriptors are OpenCV's (cosine > 0.999)."""
+    image = np.asarray(gray, dtype=np.float32)
+    xs, ys = sift_grid(image.shape, step, sizes)
+    if not len(xs) or not len(ys):
         return np.zeros((0, 128), dtype=np.uint8)
-    return np.clip(np.rint(descriptors), 0, 255).astype(np.uint8)
+    histograms = []
+    for size in sizes:
+        bin_size = SIFT_BIN_FACTOR * size
+        energy = orientation_energy(image, np.sqrt(max((bin_size / SIFT_SMOOTHING) ** 2 - 0.25, 0.0)))
+        histograms.append(cell_histograms(energy, xs, ys, bin_size))
+    return sift_normalise(np.concatenate(histograms))
 
 
 # --- one image's descriptors, extracted once ------------------------------------------------------------------

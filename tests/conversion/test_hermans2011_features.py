@@ -74,6 +74,106 @@ def test_dense_sift_is_a_regular_grid_inside_the_image() -> None:
     per_size = len(np.arange(8, 128 - 8 + 1e-9, 8)) * len(np.arange(8, 96 - 8 + 1e-9, 8))
     assert descriptors.shape == (2 * per_size, 128) and descriptors.dtype == np.uint8
     assert descriptors.any(axis=1).all()
+    assert np.array_equal(descriptors, features.dense_sift(gray.copy(), step=8, sizes=(8.0, 16.0)))  # deterministic
+
+
+def cells(descriptor: np.ndarray) -> np.ndarray:
+    """A descriptor as (row cell, column cell, orientation bin)."""
+    return descriptor.reshape(features.SIFT_CELLS, features.SIFT_CELLS, features.SIFT_ORIENTATIONS).astype(float)
+
+
+def ramp(degrees: float, size: int = 112) -> np.ndarray:
+    """A straight intensity gradient rising towards ``degrees`` counterclockwise from +x as the picture is seen."""
+    rows, cols = np.mgrid[:size, :size].astype(float)
+    theta = np.radians(degrees)
+    return 40 + 0.8 * (cols * np.cos(theta) - rows * np.sin(theta))  # rows grow downwards
+
+
+def centre_descriptor(image: np.ndarray, size: float = 8.0) -> np.ndarray:
+    """The descriptor of the grid keypoint nearest the image's centre, whose 4 × 4 cells lie inside."""
+    descriptors = features.dense_sift(image, step=8, sizes=(size,))
+    xs, ys = features.sift_grid(image.shape, 8, (size,))
+    row, column = np.argmin(np.abs(ys - image.shape[0] / 2)), np.argmin(np.abs(xs - image.shape[1] / 2))
+    assert 2.5 * features.SIFT_BIN_FACTOR * size < min(xs[column], ys[row], image.shape[0] - ys[row])
+    return cells(descriptors[row * len(xs) + column])
+
+
+@pytest.mark.parametrize(("degrees", "bin_"), [(0, 0), (90, 2), (45, 1), (180, 4), (270, 6)])
+def test_a_straight_gradient_puts_its_energy_in_its_orientation_bin_in_all_16_cells(degrees: int, bin_: int) -> None:
+    descriptor = centre_descriptor(ramp(degrees))
+    assert (descriptor[:, :, bin_] > 0).all()
+    assert np.delete(descriptor, bin_, axis=2).max() == 0
+    if degrees == 0:  # the same picture turned by 90° counterclockwise moves it to the 90° bin
+        assert np.array_equal(centre_descriptor(np.rot90(ramp(0)))[:, :, 2], descriptor[:, :, 0])
+
+
+@pytest.mark.parametrize(("degrees", "share"), [(22.5, 0.5), (11.25, 0.25), (56.25, 0.25)])
+def test_a_gradient_between_two_orientation_bins_is_shared_between_them_linearly(degrees: float,
+                                                                                  share: float) -> None:
+    energy = features.orientation_energy(ramp(degrees).astype(np.float32), 1.0)[:, 8:-8, 8:-8]
+    lower = int(degrees // 45)
+    magnitude = energy.sum(axis=0)
+    assert np.allclose(magnitude, 0.8 * 2, rtol=1e-4)  # central differences: twice the slope
+    assert np.allclose(energy[lower + 1] / magnitude, share, atol=1e-3)
+    assert np.allclose(energy[lower] / magnitude, 1 - share, atol=1e-3)
+    if degrees == 22.5:  # and so are the descriptor's cells
+        descriptor = centre_descriptor(ramp(degrees))
+        assert np.abs(descriptor[:, :, 0] - descriptor[:, :, 1]).max() <= 1 and descriptor[:, :, 2:].max() == 0
+
+
+def test_sift_normalisation_clips_at_0_2_and_scales_to_512_like_opencv() -> None:
+    raw = np.ones((3, 128))
+    raw[0, 5] = 10.0  # 10 / √227 = 0.66 of the norm: clipped to 0.2 of it, then the vector renormalised
+    raw[2] = 0
+    normalised = features.sift_normalise(raw)
+    clipped = 0.2 * np.sqrt(227)
+    assert normalised[0, 5] == round(512 * clipped / np.sqrt(clipped**2 + 127))
+    assert (np.delete(normalised[0], 5) == round(512 / np.sqrt(clipped**2 + 127))).all()
+    assert (normalised[1] == round(512 / np.sqrt(128))).all()  # nothing above 0.2: only scaled
+    assert (normalised[2] == 0).all()  # nothing to normalise
+    # a straight gradient's 16 cells, weighted by the Gaussian window: the inner 4 get more than the 8 edge cells,
+    # but all 12 are above 0.2 of the norm, so clipped to one level; the 4 corners below it
+    image = ramp(0).astype(np.float32)
+    xs, ys = features.sift_grid(image.shape, 8, (8.0,))
+    raw = cells(features.cell_histograms(features.orientation_energy(image, 1.0), xs[6:7], ys[6:7], 12.0)[0])
+    assert raw[1, 1, 0] > 1.1 * raw[0, 1, 0] > 1.1 * raw[0, 0, 0]
+    window = cells(features.sift_normalise(raw.reshape(1, 128))[0])[:, :, 0]
+    assert np.ptp(np.delete(window.ravel(), [0, 3, 12, 15])) <= 1
+    assert window[[0, 0, -1, -1], [0, -1, 0, -1]].max() < window.max() - 2
+    descriptors = features.dense_sift(cv2.cvtColor(textured(1), cv2.COLOR_RGB2GRAY)).astype(float)
+    assert np.abs(np.linalg.norm(descriptors, axis=1) - 512).max() < 0.5 * np.sqrt(128)  # unit norm × 512, rounded
+
+
+def opencv_sift(gray: np.ndarray, step: int, sizes: tuple[float, ...]) -> np.ndarray:
+    """OpenCV's descriptors on the grid's keypoints in dense_sift's order (size, row, column), orientation 0."""
+    xs, ys = features.sift_grid(gray.shape, step, sizes)
+    keypoints = [cv2.KeyPoint(float(x), float(y), size, 0.0) for size in sizes for y in ys for x in xs]
+    _, descriptors = cv2.SIFT_create().compute(gray, keypoints)
+    return descriptors.astype(float)
+
+
+def cosines(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a, b = a.astype(float), b.astype(float)
+    return np.einsum("ij,ij->i", a, b) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+
+
+def test_dense_sift_agrees_with_opencvs_descriptor_on_the_same_keypoints() -> None:
+    """The same layout (cells row-major, orientations counterclockwise from +x) and geometry as OpenCV's: with
+    OpenCV's smoothing (σ 1.52 at every size) the descriptors are OpenCV's; with the phow smoothing the cell size
+    asks for (σ up to 6 px at size 24, which takes out the finest texture) they stay close."""
+    gray = cv2.cvtColor(textured(2, (144, 176)), cv2.COLOR_RGB2GRAY)
+    gray = cv2.add(gray, np.random.default_rng(0).integers(0, 12, gray.shape, dtype=np.uint8))  # some texture
+    step, sizes = 16, features.PARAMS.sift_sizes
+    reference = opencv_sift(gray, step, sizes)
+    per_size = len(reference) // len(sizes)
+    ours = cosines(features.dense_sift(gray, step, sizes), reference).reshape(len(sizes), per_size)
+    assert ours[0].mean() > 0.98 and (ours.mean(axis=1) > 0.85).all(), ours.mean(axis=1)  # 0.996 … 0.89 (size 24)
+    xs, ys = features.sift_grid(gray.shape, step, sizes)
+    energy = features.orientation_energy(gray.astype(np.float32), np.sqrt(1.6**2 - 0.5**2))  # OpenCV's base blur
+    same = np.concatenate([features.cell_histograms(energy, xs, ys, features.SIFT_BIN_FACTOR * size)
+                           for size in sizes])
+    exact = cosines(features.sift_normalise(same), reference)
+    assert exact.mean() > 0.999 and exact.min() > 0.99, (exact.mean(), exact.min())
 
 
 def test_a_sift_bag_of_words_barely_changes_when_the_image_shifts_by_two_pixels() -> None:

@@ -58,7 +58,7 @@ class FeatureParams:
     """k-means samples at most this many descriptors of the training images per vocabulary."""
     version: int = 2
     """The descriptor algorithms' version, in the cache key and the provenance: 1 was OpenCV's ``SIFT.compute``,
-    2 the hand-written :func:`dense_sift` (phow-style smoothing per cell size)."""
+    2 the hand-written :func:`dense_sift` (phow-style smoothing per cell size) and :func:`strided_responses`."""
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready parameters."""
@@ -121,14 +121,38 @@ def lm_filter_bank(support: int = LM_SUPPORT) -> np.ndarray:
 LM_BANK = lm_filter_bank()
 
 
+def _standardised(gray: np.ndarray) -> np.ndarray:
+    """``gray`` as zero-mean, unit-variance float32 (exposure and white balance change between views)."""
+    image = np.asarray(gray, dtype=np.float32)
+    return (image - image.mean()) / max(float(image.std()), 1e-6)
+
+
 def filter_responses(gray: np.ndarray, bank: np.ndarray = LM_BANK) -> np.ndarray:
     """The bank's responses at every pixel of ``gray`` (H, W), (H, W, n_filters) float32: the image is first
-    made zero-mean and unit-variance (exposure and white balance change between views), borders reflected.
-    ``cv2.filter2D`` correlates (a convolution with the flipped filter: the same magnitudes) and switches to a
-    DFT for kernels this large."""
-    image = np.asarray(gray, dtype=np.float32)
-    image = (image - image.mean()) / max(float(image.std()), 1e-6)
+    made zero-mean and unit-variance, borders reflected. ``cv2.filter2D`` correlates (a convolution with the
+    flipped filter: the same magnitudes) and switches to a DFT for kernels this large."""
+    image = _standardised(gray)
     return np.stack([cv2.filter2D(image, cv2.CV_32F, f, borderType=cv2.BORDER_REFLECT) for f in bank], axis=-1)
+
+
+def strided_responses(gray: np.ndarray, stride: int, bank: np.ndarray = LM_BANK) -> np.ndarray:
+    """:func:`filter_responses` at every ``stride``-th pixel in x and y from ``stride // 2`` on only, (h, w,
+    n_filters) float32 (the same values to float rounding): the filters times the patches around the kept pixels,
+    one matrix product per block of rows (3x less CPU than filtering the whole image at stride 6)."""
+    support = bank.shape[1]
+    half = support // 2
+    padded = cv2.copyMakeBorder(_standardised(gray), half, half, half, half, cv2.BORDER_REFLECT)
+    patches = np.lib.stride_tricks.sliding_window_view(padded, (support, support))[stride // 2::stride,
+                                                                                  stride // 2::stride]
+    filters = bank.reshape(len(bank), -1)
+    responses = np.empty((*patches.shape[:2], len(bank)), dtype=np.float32)
+    block = max(1, 2048 // max(patches.shape[1], 1))  # rows of patches a product: 2048 patches, 20 MB
+    with threadpool_limits(1):  # as in BagOfWords: more BLAS threads only spin on 2 busy cores
+        for row in range(0, patches.shape[0], block):
+            rows = patches[row:row + block]
+            responses[row:row + block] = (filters @ rows.reshape(-1, filters.shape[1]).T).T.reshape(
+                *rows.shape[:2], len(bank))
+    return responses
 
 
 # --- colour and SIFT ---------------------------------------------------------------------------------------
@@ -260,8 +284,7 @@ class ImageDescriptors:
 def extract(rgb: np.ndarray, params: FeatureParams = PARAMS) -> ImageDescriptors:
     """The vocabulary-free descriptors of one RGB image (H, W, 3) uint8."""
     gray = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2GRAY)
-    half = params.texton_stride // 2
-    responses = filter_responses(gray)[half::params.texton_stride, half::params.texton_stride]
+    responses = strided_responses(gray, params.texton_stride)
     return ImageDescriptors(np.ascontiguousarray(responses.reshape(-1, responses.shape[-1])),
                             dense_sift(gray, params.sift_step, params.sift_sizes))
 

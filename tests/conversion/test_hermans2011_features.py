@@ -50,6 +50,16 @@ def test_an_oriented_filter_responds_most_to_an_edge_or_bar_at_its_own_angle(ord
         assert strength[k] > 1.5 * np.delete(strength, k).max()  # 30° off: about half
 
 
+@pytest.mark.parametrize(("shape", "stride"), [((96, 128), 6), ((101, 77), 7), ((30, 40), 1)])
+def test_strided_responses_are_the_whole_image_responses_at_the_kept_pixels(shape: tuple[int, int],
+                                                                             stride: int) -> None:
+    gray = cv2.cvtColor(textured(4, shape), cv2.COLOR_RGB2GRAY)
+    whole = features.filter_responses(gray)[stride // 2::stride, stride // 2::stride]
+    strided = features.strided_responses(gray, stride)
+    assert strided.shape == whole.shape and strided.dtype == np.float32
+    assert np.abs(strided - whole).max() < 1e-4 * np.abs(whole).max()  # borders reflected alike
+
+
 def test_the_lab_histogram_sums_to_one_and_tells_red_from_blue() -> None:
     red = np.zeros((40, 60, 3), dtype=np.uint8)
     red[..., 0] = 220

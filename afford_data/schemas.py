@@ -221,8 +221,9 @@ HERMANS2011_IMAGES = TableSchema(
 )
 """What ``afford convert --protocol hermans2011`` writes: the pictures, the LAB histogram and the labels, without
 the texton and SIFT histograms of :data:`HERMANS2011`, whose vocabularies are learned on each split's training
-images (``converters.hermans2011_features.fold_histograms``). Not in :data:`SCHEMAS` (one schema a protocol)
-until the learner builds those histograms per split."""
+images (``learners.hermans2011`` builds them per fold with ``converters.hermans2011_features.fold_histograms``).
+hermans2011's schema in :data:`SCHEMAS` (what ``afford publish`` and ``afford doctor`` check), as what the converter
+writes and a dataset publishes; the learner also takes a :data:`HERMANS2011` table (every view stored) as given."""
 
 _RIDGE2013_CELLS = {  # section II-C; the action frame: origin at the contact, y along the push, z up, x to its left
     "whole": "the whole object cloud", "left": "the x-axis division's left half (x above the midpoint)",
@@ -258,4 +259,5 @@ RIDGE2013_REDUCED: dict[str, list[str]] = {
     for view in RIDGE2013.views}
 """The reduced feature set of section IV-C: the cells' centroids only, per view (21 of each view's 35 columns)."""
 
-SCHEMAS: dict[str, TableSchema] = {schema.protocol: schema for schema in (RIDGE2009, RIDGE2013, MAR2015, HERMANS2011)}
+SCHEMAS: dict[str, TableSchema] = {schema.protocol: schema
+                                   for schema in (RIDGE2009, RIDGE2013, MAR2015, HERMANS2011_IMAGES)}

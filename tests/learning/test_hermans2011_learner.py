@@ -19,7 +19,7 @@ from sklearn.utils.estimator_checks import (
 
 import afford_data.provenance
 from afford_data.errors import InputError, ValidationFailed
-from afford_data.schemas import HERMANS2011, RIDGE2009
+from afford_data.schemas import HERMANS2011, HERMANS2011_IMAGES, RIDGE2009
 from afford_data.splits import save_split
 from afford_data.tables import read_table, write_table
 from learners import hermans2011
@@ -328,3 +328,189 @@ def test_learn_refuses_bad_input(tmp_path: Path) -> None:
         with pytest.raises(ValidationFailed, match=message):
             hermans2011.learn(tmp_path / "out", table=path)
         assert not (tmp_path / "out").exists()
+
+
+# --- the converter's images table: vocabularies per fold --------------------------------------------------
+
+RGB = {"blue": (40, 70, 200), "red": (200, 40, 40), "yellow": (230, 210, 40), "purple": (130, 50, 160),
+       "green": (40, 160, 60), "orange": (240, 140, 30), "black": (20, 20, 20), "white": (240, 240, 240),
+       "gray": (130, 130, 130)}
+PICTURED = {"ball": 12, "book": 12, "towel": 12}  # rollable: the balls only; 7 folds in a quick run
+
+
+def picture(category: str, colour: tuple[int, int, int], rng: np.random.Generator,
+            size: tuple[int, int] = (72, 96)) -> np.ndarray:
+    """A small RGB picture of one object on a noisy floor: each category its own outline and surface texture
+    (a shaded disc, a slab with page stripes, a cloth weave), placed with jitter."""
+    height, width = size
+    rows, cols = np.mgrid[0:height, 0:width].astype(np.float64)
+    image = np.clip(rng.normal(110, 12, (height, width, 3)), 0, 255)
+    cy, cx = height / 2 + rng.uniform(-4, 4), width / 2 + rng.uniform(-6, 6)
+    if category == "ball":
+        r = rng.uniform(17, 22)
+        mask = (rows - cy) ** 2 + (cols - cx) ** 2 < r * r
+        shade = 1.1 - 0.6 * np.hypot(rows - cy + r / 3, cols - cx + r / 3) / (1.5 * r)
+    elif category == "book":
+        mask = (np.abs(rows - cy) < rng.uniform(12, 16)) & (np.abs(cols - cx) < rng.uniform(22, 28))
+        shade = 0.65 + 0.35 * (np.floor(rows / 2) % 2)  # page edges
+    else:
+        mask = (np.abs(rows - cy) < rng.uniform(8, 11)) & (np.abs(cols - cx) < rng.uniform(32, 38))
+        shade = 0.7 + 0.3 * ((np.floor(rows / 3) + np.floor(cols / 3)) % 2)  # weave
+    body = np.asarray(colour, dtype=np.float64) * shade[..., None] + rng.normal(0, 6, (height, width, 3))
+    image[mask] = np.clip(body[mask], 0, 255)
+    return image.astype(np.uint8)
+
+
+def images_table(counts: dict[str, int] = PICTURED, seed: int = 0) -> pa.Table:
+    """What the converter writes (HERMANS2011_IMAGES) for synthetic pictures: per image its PNG, its LAB
+    histogram and its instance's attributes; affordances follow the attributes (no noise)."""
+    from converters.hermans2011_features import encode_png, lab_histogram
+
+    rng = np.random.default_rng(seed)
+    columns: dict[str, list] = {name: [] for name in ("category", "instance", "image", "view", "image_png",
+                                                      *ATTRIBUTES, *AFFORDANCES)}
+    colour = []
+    for category, count in counts.items():
+        shape, materials, height, width, weight = KINDS[category]
+        for i, views in enumerate(np.array_split(np.arange(count), 3)):
+            tall = rng.uniform(*height)
+            a = dict.fromkeys(ATTRIBUTES, 0.0) | {
+                f"shape_{shape}": 1.0, f"material_{rng.choice(materials)}": 1.0, "height_cm": tall,
+                "width_cm": tall if width is None else rng.uniform(*width), "weight_kg": rng.uniform(*weight)}
+            name = COLOURS[rng.integers(len(COLOURS))]
+            a[f"colour_{name}"] = 1.0
+            truth = _affordances(a, rng, 0.0)
+            for view in range(len(views)):
+                pixels = picture(category, RGB[name], rng)
+                columns["category"].append(category)
+                columns["instance"].append(f"{category}_{i:02d}")
+                columns["image"].append(f"images/{category}_{i:02d}_v{view}.png")
+                columns["view"].append(view)
+                columns["image_png"].append(encode_png(pixels))
+                colour.append(lab_histogram(pixels))
+                for attribute in ATTRIBUTES:
+                    columns[attribute].append(bool(a[attribute]) if attribute in BINARY_ATTRIBUTES
+                                              else float(a[attribute]))
+                for affordance in AFFORDANCES:
+                    columns[affordance].append(truth[affordance])
+    n = len(columns["category"])
+    data = {"sample_id": [f"hermans2011-s{seed}/{i:05d}" for i in range(n)], "protocol": ["hermans2011"] * n,
+            "session": [f"hermans2011-s{seed}"] * n, "trial_index": list(range(n)), **columns}
+    matrix = np.asarray(colour)
+    data |= {column: matrix[:, j] for j, column in enumerate(HERMANS2011_IMAGES.view_columns("colour"))}
+    return pa.table(data)
+
+
+def write_images(table: pa.Table, path: Path) -> Path:
+    write_table(table, path, HERMANS2011_IMAGES, provenance={"generator": "tests/learning/test_hermans2011"})
+    return path
+
+
+@pytest.fixture(scope="module")
+def images_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_images(images_table(), tmp_path_factory.mktemp("hermans2011-images") / "features.parquet")
+
+
+@pytest.fixture(scope="module")
+def descriptor_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One descriptor cache for the module's runs (each picture's descriptors extracted once)."""
+    return tmp_path_factory.mktemp("descriptors")
+
+
+def fold_X(path: Path, cache: Path, train: np.ndarray, seed: int = 5) -> np.ndarray:
+    """The histograms ``learn`` builds for one fold of the images table at ``path``."""
+    table = read_table(path)
+    source = {"table": str(path), "sha256": table.sha256, "cache": str(cache)}
+    hermans2011._LOADED.clear()
+    try:
+        for image in table.table.column("image_png").to_pylist():
+            hermans2011._extract_one({"cache": str(cache), "image": image})
+        return hermans2011._fold_data(hermans2011._data(source), train, seed)["X"]
+    finally:
+        hermans2011._LOADED.clear()
+
+
+def test_images_table_is_learnable_and_its_pictures_checked(images_path: Path, tmp_path: Path) -> None:
+    table = read_table(images_path)
+    hermans2011.check_table(table)  # the converter's schema, no texton or sift view
+    assert set(table.views) == {"colour"} and not hermans2011._stored_views(table)
+    bad = images_table().set_column(table.table.schema.get_field_index("image_png"), "image_png",
+                                    pa.array([b"not a picture"] * len(table), pa.binary()))
+    with pytest.raises(ValidationFailed, match="36 rows without a PNG or JPEG picture"):
+        hermans2011.learn(tmp_path / "out", table=write_images(bad, tmp_path / "bad.parquet"))
+    assert not (tmp_path / "out").exists()
+
+
+def test_vocabularies_never_see_test_images(images_path: Path, descriptor_cache: Path, tmp_path: Path) -> None:
+    train = np.arange(0, 36, 2)  # half of each category
+    X = fold_X(images_path, descriptor_cache, train)
+    assert X.shape == (36, 256 + 432 + 512) and np.allclose(X.sum(axis=1), 3.0)
+    texton, sift = X[:, :256], X[:, 688:]
+    categories = np.repeat(list(PICTURED), 12)
+    for H in (texton, sift):  # the pictures' textures differ by category, and so do their word histograms
+        D = np.abs(H[:, None] - H[None]).sum(axis=-1) + np.diag(np.full(36, np.inf))
+        assert np.mean(categories[D.argmin(axis=1)] == categories) > 0.85
+
+    def changed(row: int) -> np.ndarray:
+        from converters.hermans2011_features import encode_png
+
+        table = images_table()
+        images = table.column("image_png").to_pylist()
+        images[row] = encode_png(picture("towel", RGB["green"], np.random.default_rng(99)))
+        path = write_images(table.set_column(table.schema.get_field_index("image_png"), "image_png",
+                                             pa.array(images, pa.binary())), tmp_path / f"changed-{row}.parquet")
+        return fold_X(path, descriptor_cache, train)
+
+    other = changed(1)  # a test image: no training row's histograms move; only its own
+    assert np.array_equal(other[train], X[train])
+    assert [r for r in range(36) if not np.array_equal(other[r], X[r])] == [1]
+    assert not np.array_equal(changed(0)[train[1:]], X[train[1:]])  # a training image shapes the words
+
+
+@pytest.fixture(scope="module")
+def images_run(tmp_path_factory: pytest.TempPathFactory, images_path: Path, descriptor_cache: Path
+               ) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("hermans2011-images-quick")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(afford_data.provenance, "git_revision", lambda directory: {"revision": "0" * 40,
+                                                                                 "dirty": False})
+        return out, hermans2011.learn(out, table=images_path, quick=True, seed=3, cache=descriptor_cache)
+
+
+def test_quick_experiment_on_the_images_table(images_run: tuple[Path, dict]) -> None:
+    out, results = images_run
+    metrics, base = results["metrics"], results["baselines"]
+    assert results["learning_curves"]["sizes"] == [10, 20] and len(results["folds"]["novel_category"]) == 3
+    for method in ("dp", "ca_full"):  # rollable is the balls': the pictures tell it, the majority cannot
+        assert metrics[f"{method}_rollable"]["mean"] > base[f"{method}_rollable"]["majority"]["mean"] + 0.2
+    assert metrics["category_accuracy_svm"]["mean"] > 0.6  # of three categories
+    vocabulary = results["provenance"]["vocabulary"]
+    assert vocabulary["n_textons"] == 256 and vocabulary["n_sift_words"] == 512
+    assert vocabulary["max_fit_descriptors"] == hermans2011.MAX_FIT_DESCRIPTORS
+    assert "training images only" in results["config"]["histograms"]
+    assert json.loads((out / "results.json").read_text()) == results
+    assert not (out / "descriptors").exists()  # the cache named went elsewhere
+
+
+@pytest.mark.slow
+def test_images_run_is_seeded_whatever_the_workers(tmp_path: Path, images_path: Path, descriptor_cache: Path,
+                                                  images_run: tuple[Path, dict], fixed_git: None,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(hermans2011, "_figures", lambda directory, results: {})  # results.json is the point
+    hermans2011.learn(tmp_path, table=images_path, quick=True, seed=3, workers=2)  # its own cache
+    assert (tmp_path / "results.json").read_bytes() == (images_run[0] / "results.json").read_bytes()
+    assert len(list((tmp_path / "descriptors").glob("*.npz"))) == 36
+
+
+def test_publish_takes_the_images_table(images_path: Path, tmp_path: Path) -> None:
+    from afford_data import pipeline
+    from afford_data.schemas import SCHEMAS
+    from afford_data.table_checks import check_table
+
+    assert SCHEMAS["hermans2011"] is HERMANS2011_IMAGES  # what the converter writes is what is published
+    assert all(check.ok for check in check_table(images_path))
+    version = pipeline.publish(images_path, "hermans2011", "v1", datasets_root=tmp_path / "datasets")
+    assert (version / "features.parquet").read_bytes() == images_path.read_bytes()
+    assert sorted(p.name for p in (version / "splits").iterdir()) == ["leave-one-category-out.json",
+                                                                       "train-sizes.json"]
+    assert "`image_png`" in (version / "README.md").read_text()

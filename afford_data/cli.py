@@ -144,7 +144,7 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     learn.add_argument("--categories", type=int, metavar="K",
                        help="mar2015: use K affordance categories instead of the discovered K_best")
     learn.add_argument("--workers", type=int, metavar="N",
-                       help="ridge2013: processes sharing the 10 × 10-fold runs (results do not depend on it)")
+                       help="ridge2013, hermans2011: processes sharing the folds (results do not depend on it)")
     learn.add_argument("--phase-shift", type=float, metavar="FRACTION",
                        help="ridge2013: fraction of training before SSLVQ starts (default 0.1, the paper; "
                             "0.5: the authors' code)")

@@ -50,9 +50,9 @@ def learn(protocol: str, out: Path, *, dataset: Path | None = None, table: Path 
           quick: bool = False, seed: int = 0, **options: Any) -> dict[str, Any]:
     """Run ``protocol``'s experiment; by default on its latest published dataset version. ``options`` are
     the protocol learner's own keyword arguments (None: its default), refused when its ``learn`` has no such
-    parameter: ``categories`` fixes mar2015's number of affordance categories; ``workers``, ``phase_shift``
-    and ``class_discovery`` are ridge2013's. A published ``dataset`` is used only when its files have the
-    sha256s its data card lists (an edited split manifest is refused)."""
+    parameter: ``categories`` fixes mar2015's number of affordance categories; ``workers`` is ridge2013's and
+    hermans2011's, ``phase_shift`` and ``class_discovery`` ridge2013's. A published ``dataset`` is used only
+    when its files have the sha256s its data card lists (an edited split manifest is refused)."""
     from afford_data import datasets, progress
 
     module = registry.module(protocol, "learners")

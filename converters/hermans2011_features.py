@@ -201,13 +201,18 @@ def orientation_energy(image: np.ndarray, sigma: float) -> np.ndarray:
     dy = np.zeros_like(smooth)
     dx[1:-1, 1:-1] = smooth[1:-1, 2:] - smooth[1:-1, :-2]
     dy[1:-1, 1:-1] = smooth[:-2, 1:-1] - smooth[2:, 1:-1]  # upwards
-    magnitude = np.hypot(dx, dy)
-    position = np.arctan2(dy, dx) * np.float32(SIFT_ORIENTATIONS / (2 * np.pi)) % SIFT_ORIENTATIONS
+    magnitude, angle = cv2.cartToPolar(dx, dy)  # angle in [0, 2π), within 0.01°
+    position = angle * np.float32(SIFT_ORIENTATIONS / (2 * np.pi))  # in bins, [0, 8)
     energy = np.empty((SIFT_ORIENTATIONS, *image.shape), dtype=np.float32)
-    for k in range(SIFT_ORIENTATIONS):  # eight whole-image passes
-        distance = np.abs(position - k)
-        distance = np.minimum(distance, SIFT_ORIENTATIONS - distance)  # around the circle
-        energy[k] = np.maximum(1 - distance, 0) * magnitude
+    share = np.empty_like(position)
+    for k in range(SIFT_ORIENTATIONS):  # eight whole-image passes, in place
+        np.subtract(position, k, out=share)
+        np.abs(share, out=share)
+        if k == 0:  # the one bin whose neighbour lies across 2π (bin 7 is 1 from it)
+            np.minimum(share, SIFT_ORIENTATIONS - share, out=share)
+        np.subtract(1, share, out=share)
+        np.maximum(share, 0, out=share)
+        np.multiply(share, magnitude, out=energy[k])
     return energy
 
 
@@ -228,8 +233,8 @@ def sift_normalise(histograms: np.ndarray) -> np.ndarray:
     again, × ``SIFT_SCALE`` rounded and saturated to 0–255 (an all-zero histogram stays zero)."""
     norms = np.sqrt(np.einsum("ij,ij->i", histograms, histograms))[:, None]
     clipped = np.minimum(histograms, SIFT_CLIP * norms)
-    scale = SIFT_SCALE / np.maximum(np.sqrt(np.einsum("ij,ij->i", clipped, clipped)), 1e-12)[:, None]
-    return np.clip(np.rint(clipped * scale), 0, 255).astype(np.uint8)
+    clipped *= SIFT_SCALE / np.maximum(np.sqrt(np.einsum("ij,ij->i", clipped, clipped)), 1e-12)[:, None]
+    return np.clip(np.rint(clipped, out=clipped), 0, 255, out=clipped).astype(np.uint8)
 
 
 def cell_histograms(energy: np.ndarray, xs: np.ndarray, ys: np.ndarray, bin_size: float) -> np.ndarray:

@@ -96,7 +96,7 @@ def lm_filter_bank(support: int = LM_SUPPORT) -> np.ndarray:
     elongated (σ along it ``LM_ELONGATION`` × the σ across) along (cos θ, sin θ) in (column, row) coordinates
     and differentiates across it, so it responds most to an edge or bar running at θ. Derivative filters and
     LoGs are zero-mean with unit L1 norm; Gaussians sum to 1 (``makeLMfilters`` also subtracts their mean,
-    which would make them band-pass filters)."""
+    which would make them band-pass filters). Values below float32's smallest normal number are 0."""
     half = (support - 1) / 2
     cols, rows = np.meshgrid(np.arange(support) - half, np.arange(support) - half)
     filters = []
@@ -115,7 +115,9 @@ def lm_filter_bank(support: int = LM_SUPPORT) -> np.ndarray:
     for sigma in LM_BLOB_SCALES:
         gaussian = np.exp(-radius2 / (2 * sigma * sigma))
         filters.append(gaussian / gaussian.sum())
-    return np.stack(filters).astype(np.float32)
+    bank = np.stack(filters).astype(np.float32)
+    bank[np.abs(bank) < np.finfo(np.float32).tiny] = 0  # the Gaussians' far tails: subnormals slow products 3x
+    return bank
 
 
 LM_BANK = lm_filter_bank()
@@ -144,14 +146,13 @@ def strided_responses(gray: np.ndarray, stride: int, bank: np.ndarray = LM_BANK)
     padded = cv2.copyMakeBorder(_standardised(gray), half, half, half, half, cv2.BORDER_REFLECT)
     patches = np.lib.stride_tricks.sliding_window_view(padded, (support, support))[stride // 2::stride,
                                                                                   stride // 2::stride]
-    filters = bank.reshape(len(bank), -1)
+    filters = np.ascontiguousarray(bank.reshape(len(bank), -1).T)  # (support², n_filters)
     responses = np.empty((*patches.shape[:2], len(bank)), dtype=np.float32)
     block = max(1, 2048 // max(patches.shape[1], 1))  # rows of patches a product: 2048 patches, 20 MB
     with threadpool_limits(1):  # as in BagOfWords: more BLAS threads only spin on 2 busy cores
         for row in range(0, patches.shape[0], block):
             rows = patches[row:row + block]
-            responses[row:row + block] = (filters @ rows.reshape(-1, filters.shape[1]).T).T.reshape(
-                *rows.shape[:2], len(bank))
+            np.matmul(rows.reshape(-1, len(filters)), filters, out=responses[row:row + block].reshape(-1, len(bank)))
     return responses
 
 
@@ -237,15 +238,32 @@ def sift_normalise(histograms: np.ndarray) -> np.ndarray:
     return np.clip(np.rint(clipped, out=clipped), 0, 255, out=clipped).astype(np.uint8)
 
 
+def _bands(weights: np.ndarray, keypoints: int = 8) -> list[tuple[slice, slice]]:
+    """``weights`` (n · 4, length) in blocks of ``keypoints`` keypoints' rows, each with the span of pixels where
+    the block is not zero: a block reaches only ~``keypoints`` steps plus 5 cells of the image."""
+    bands = []
+    for start in range(0, len(weights), keypoints * SIFT_CELLS):
+        block = slice(start, start + keypoints * SIFT_CELLS)
+        reached = np.flatnonzero(weights[block].any(axis=0))
+        bands.append((block, slice(reached[0], reached[-1] + 1) if len(reached) else slice(0, 0)))
+    return bands
+
+
 def cell_histograms(energy: np.ndarray, xs: np.ndarray, ys: np.ndarray, bin_size: float) -> np.ndarray:
     """The raw SIFT histograms (n, 128) float32 of the keypoints at every (``ys`` row, ``xs`` column), row-major,
     from an image's orientation energy (8, H, W): each pixel's energy goes to its 4 × 4 cells ``bin_size`` wide
     by bilinear shares, weighted by the Gaussian window. Components (row cell, column cell, orientation), as
-    OpenCV's. The separable triangle filter evaluated only at the cells' centres: two matrix products."""
+    OpenCV's. The separable triangle filter evaluated only at the cells' centres: matrix products of the row and
+    column weights (:func:`_cell_weights`) with the energy, band by band (:func:`_bands`) where they are not 0."""
     rows = _cell_weights(ys, bin_size, energy.shape[1])  # (n_y · 4, H)
     columns = _cell_weights(xs, bin_size, energy.shape[2])  # (n_x · 4, W)
+    cells = np.empty((SIFT_ORIENTATIONS, len(rows), len(columns)), dtype=np.float32)
+    column_bands = _bands(columns)
     with threadpool_limits(1):  # as in BagOfWords: more BLAS threads only spin on 2 busy cores (3x the CPU)
-        cells = rows @ energy @ columns.T  # (8, n_y · 4, n_x · 4)
+        for row_block, row_span in _bands(rows):
+            strip = rows[row_block, row_span] @ energy[:, row_span]  # (8, block, W)
+            for column_block, column_span in column_bands:
+                cells[:, row_block, column_block] = strip[:, :, column_span] @ columns[column_block, column_span].T
     cells = cells.reshape(SIFT_ORIENTATIONS, len(ys), SIFT_CELLS, len(xs), SIFT_CELLS)
     return cells.transpose(1, 3, 2, 4, 0).reshape(-1, SIFT_CELLS * SIFT_CELLS * SIFT_ORIENTATIONS)
 

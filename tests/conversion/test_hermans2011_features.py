@@ -154,6 +154,16 @@ def test_sift_normalisation_clips_at_0_2_and_scales_to_512_like_opencv() -> None
     assert np.abs(np.linalg.norm(descriptors, axis=1) - 512).max() < 0.5 * np.sqrt(128)  # unit norm × 512, rounded
 
 
+def test_cell_histograms_band_by_band_are_the_whole_products() -> None:
+    """Skipping the weights' zeros (blocks of keypoints and the pixels they reach) changes no histogram."""
+    gray = cv2.cvtColor(textured(3, (120, 200)), cv2.COLOR_RGB2GRAY).astype(np.float32)
+    xs, ys = features.sift_grid(gray.shape, 4, (8.0,))  # 45 x 25 keypoints: several bands each way
+    energy = features.orientation_energy(gray, 2.0)
+    rows, columns = features._cell_weights(ys, 12.0, 120), features._cell_weights(xs, 12.0, 200)
+    whole = (rows @ energy @ columns.T).reshape(8, len(ys), 4, len(xs), 4).transpose(1, 3, 2, 4, 0).reshape(-1, 128)
+    assert np.allclose(features.cell_histograms(energy, xs, ys, 12.0), whole, rtol=1e-5, atol=1e-3)
+
+
 def opencv_sift(gray: np.ndarray, step: int, sizes: tuple[float, ...]) -> np.ndarray:
     """OpenCV's descriptors on the grid's keypoints in dense_sift's order (size, row, column), orientation 0."""
     xs, ys = features.sift_grid(gray.shape, step, sizes)

@@ -39,12 +39,15 @@ SIFT histograms are then built per fold, below) or a table with all three views 
 fitted on each fold's training images only (``converters.hermans2011_features.fold_histograms``); test images are
 only mapped to words. Each picture's descriptors are extracted once per run and kept on disk
 (``DescriptorCache``, ``<out>/descriptors/`` unless ``cache`` names another directory, so a second run reads them).
-What keeps ~160 vocabulary fits affordable (measured with ``bench/bench_hermans2011_learn.py``): k-means is
-MiniBatchKMeans on at most ``MAX_FIT_DESCRIPTORS`` descriptors of the fold's training images, and each image's
-histograms count an evenly spaced sample of at most ``MAX_IMAGE_DESCRIPTORS`` of its texton pixels and of its
-SIFT keypoints (of ~10 000 and ~22 000 at 768 × 480): assigning every descriptor of 375 images to its word took
-~30 s of CPU per fold, ~80 min per run. Both are in ``results.json`` → ``provenance`` → ``vocabulary``.
-``workers`` processes share the folds (and the extraction); results do not depend on it.
+A full run fits ~160 pairs of vocabularies; what keeps that affordable: k-means is MiniBatchKMeans on at most
+``MAX_FIT_DESCRIPTORS`` descriptors of the fold's training images, and each image's histograms count an evenly
+spaced sample of at most ``MAX_IMAGE_DESCRIPTORS`` of its texton pixels and of its SIFT keypoints (of ~10 000
+and ~22 000 at 768 × 480). Measured on synthetic 768 × 480 pictures, CPU seconds on one core: extraction 0.8 an
+image (once a run); a fold's two vocabularies ~7–13, hardly less on a smaller sample (MiniBatchKMeans' start
+and steps dominate); mapping every descriptor of 375 images to its word ~30 a fold (~80 min a run), the bounded
+sample ~3. So a full run on 375 images is ~1 h of CPU, ~30 min on 2 workers. Both bounds are in
+``results.json`` → ``provenance`` → ``vocabulary``. ``workers`` processes share the folds and the extraction
+(``bench/bench_hermans2011_learn.py``); results do not depend on it.
 
 Assumptions where the paper is silent (all parameters): C = 1 (SVM-light's default, 1 / mean K(x, x), for a
 kernel with K(x, x) = 1; ``log2_C`` with several values chooses C by cross-validation instead), SVR
@@ -628,7 +631,8 @@ def _vocabulary_provenance(stored: bool) -> dict[str, Any] | None:
     return {"fitted_on": "each fold's training images only (converters.hermans2011_features.fold_histograms)",
             "n_textons": VIEWS["texton"], "n_sift_words": VIEWS["sift"], "kmeans": "MiniBatchKMeans, k-means++",
             "max_fit_descriptors": MAX_FIT_DESCRIPTORS, "max_image_descriptors": MAX_IMAGE_DESCRIPTORS,
-            "descriptors": {k: v for k, v in PARAMS.as_dict().items() if k != "max_fit_descriptors"},
+            "descriptors": {k: list(v) if isinstance(v, tuple) else v for k, v in PARAMS.as_dict().items()
+                            if k != "max_fit_descriptors"},
             "descriptor_cache": "DescriptorCache, <sha256 of image and parameters>.npz (default out/descriptors)"}
 
 

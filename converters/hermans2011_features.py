@@ -140,7 +140,7 @@ def filter_responses(gray: np.ndarray, bank: np.ndarray = LM_BANK) -> np.ndarray
 def strided_responses(gray: np.ndarray, stride: int, bank: np.ndarray = LM_BANK) -> np.ndarray:
     """:func:`filter_responses` at every ``stride``-th pixel in x and y from ``stride // 2`` on only, (h, w,
     n_filters) float32 (the same values to float rounding): the filters times the patches around the kept pixels,
-    one matrix product per block of rows (3x less CPU than filtering the whole image at stride 6)."""
+    one matrix product per block of rows (16x less CPU than filtering the whole image, at stride 6)."""
     support = bank.shape[1]
     half = support // 2
     padded = cv2.copyMakeBorder(_standardised(gray), half, half, half, half, cv2.BORDER_REFLECT)
@@ -275,11 +275,13 @@ def dense_sift(gray: np.ndarray, step: int = PARAMS.sift_step,
     wide reach past the image for keypoints near its edge, where gradients count as zero (as in OpenCV).
 
     Written by hand, vlfeat-dsift style: OpenCV's ``SIFT.compute`` walks every pixel of every keypoint's window
-    (13 s an image at 768 × 480), and vlfeat's dsift (cyvlfeat) has no wheel and does not build from PyPI. Per
-    size, the image smoothed for the cell size (``SIFT_SMOOTHING``) gives its orientation energy once
+    (13 s an image at 768 × 480, 36x this), and vlfeat's dsift is not on PyPI in a usable form (cyvlfeat has no
+    wheel and its source needs the VLFeat C library; vlsift's wheel wraps only the detector). Per size, the image
+    smoothed for the cell size (``SIFT_SMOOTHING``) gives its orientation energy once
     (:func:`orientation_energy`), every keypoint's cells are read from it at once (:func:`cell_histograms`),
-    and :func:`sift_normalise` makes the descriptors. With OpenCV's smoothing instead (σ 1.52 for every size)
-    the descriptors are OpenCV's (cosine > 0.999)."""
+    and :func:`sift_normalise` makes the descriptors. The window is OpenCV's Gaussian on every pixel, not
+    vlfeat's flat-window approximation: it is separable, so exact at no cost. With OpenCV's smoothing instead
+    (σ 1.52 for every size) the descriptors are OpenCV's (cosine > 0.999)."""
     image = np.asarray(gray, dtype=np.float32)
     xs, ys = sift_grid(image.shape, step, sizes)
     if not len(xs) or not len(ys):

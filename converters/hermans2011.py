@@ -1,23 +1,45 @@
-"""hermans2011 converter: each picture of a viewing trial becomes one row (paper §IV-A, VI-A).
+"""hermans2011 converter: each picture of a viewing trial becomes one row, labelled with the affordances its
+instance's behaviour attempts found (paper §IV-A, VI-A).
 
 A trial is one object instance photographed from several viewpoints (``recorder.hermans2011``); the picture
 of view ``k`` is the first ``/camera/color/image_raw`` at or after the trial's ``k``-th ``pre_capture`` event.
 A row holds the picture itself (lossless PNG, ``image_png``), its LAB colour histogram (the ``colour`` view),
-the instance's category, its 23 attributes and its seven affordances from the trial's parameters, in
+the instance's category, its 23 attributes from the trial's parameters, and its seven affordances, in
 :data:`afford_data.schemas.HERMANS2011_IMAGES`. The texton and dense-SIFT histograms are not computed here: their
 vocabularies are learned on each split's training images (:func:`converters.hermans2011_features.fold_histograms`).
 
-The seven affordances are not in a viewing session: they come from its behaviour session (``afford record
-hermans2011 --behaviours``, one attempt a trial; ``recorder.hermans2011_behaviours.affordances``). Joining them
-is not done here yet, so a converted table's affordance columns are null.
+The seven affordances are not in a viewing session: the robot finds them by trying, in a behaviour session
+(``afford record hermans2011 --behaviours``, one attempt a trial). So the table is converted from both::
+
+    afford convert VIEWING_SESSION BEHAVIOUR_SESSION --protocol hermans2011 --out table.parquet
+
+A behaviour attempt's trial becomes a label record (:func:`convert_trial`: the instance, the behaviour, the
+approach and the ``outcome`` its ``/afford/trial`` events carry from action_end on), converted in parallel with
+the pictures; after every trial, :func:`join` (the pipeline's ``finalise``) labels each picture row with its
+instance's affordances: present only if the behaviour succeeded from every approach it was tried from
+(:func:`affordances`, the paper's rule: an affordance that succeeds only from a constrained pose counts as
+absent). The table's provenance lists the trial files of both sessions.
+
+Why two sessions joined here rather than one session recording both: the pictures and the attempts are
+different experiments (rendered views against physics-only tries, 59 trials against 1239), recorded and resumed
+on their own, and one behaviour session serves every viewing session of the same instances (an attempt's
+outcome depends on the instance, behaviour and approach only). A real robot's bags join the same way.
+
+What does not join is refused (one line, exit 2, nothing written): inputs without behaviour attempts or
+without pictures, a pictured instance without attempts, or with a behaviour missing or tried from fewer
+approaches than its others (a lost attempt would otherwise make the affordance look present). There is no option
+to leave the affordances null: such a table is not learnable, and the pictures stay in the recording. Attempts
+of instances that were not pictured are left out of the table and counted in its ``joined`` metadata (one full
+behaviour session serves a viewing session of a few instances).
 
 Topics read (``/groundtruth/…`` never): ``/afford/trial``, ``/camera/color/image_raw`` (``Image`` rgb8 or
-``CompressedImage``).
+``CompressedImage``; not in a behaviour attempt).
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +52,7 @@ from converters import pipeline
 from converters.hermans2011_features import LAB_BINS, encode_png, lab_histogram
 
 PROTOCOL = "hermans2011"
-VERSION = "1"
+VERSION = "2"
 TRIAL = "/afford/trial"
 IMAGE = "/camera/color/image_raw"
 TOPICS = {TRIAL: ("afford_msgs/msg/TrialEvent",),
@@ -38,6 +60,11 @@ TOPICS = {TRIAL: ("afford_msgs/msg/TrialEvent",),
 """The topics read in a trial and the message types each may carry (the first is the recorder's)."""
 REQUIRED_TOPICS = tuple(TOPICS)
 AFFORDANCE_LABELS = ("pushable", "rollable", "graspable", "liftable", "dragable", "carryable", "traversable")
+BEHAVIOURS = dict(zip(("push", "shove", "grasp", "lift", "drag", "carry", "traverse"), AFFORDANCE_LABELS,
+                      strict=True))
+"""The behaviour of each affordance's attempts (the ``action`` of ``/afford/trial``) and the affordance it tests."""
+ATTEMPT = "attempt"
+"""The key of a behaviour attempt's label record (:func:`convert_trial`), which :func:`join` takes out."""
 ATTRIBUTE_LABELS = tuple(name for name in HERMANS2011.labels if name not in AFFORDANCE_LABELS)
 CONTINUOUS_ATTRIBUTES = ("height_cm", "width_cm", "weight_kg")
 COLOUR_COLUMNS = HERMANS2011_IMAGES.view_columns("colour")
@@ -58,8 +85,10 @@ def convert(inputs: list[Path], out: Path, *, topic_map: Path | None = None, wor
 
 
 def convert_trial(bag: Bag, window: pipeline.TrialWindow) -> list[dict[str, Any]]:
-    """The rows of one trial, one per view; raises :class:`converters.pipeline.TrialError` with the reason it
-    cannot."""
+    """The rows of one trial: one per view of a viewing trial, or a behaviour attempt's label record; raises
+    :class:`converters.pipeline.TrialError` with the reason it cannot."""
+    if _is_attempt(bag, window):
+        return [_attempt_record(bag, window)]
     start, captures, pictures = None, [], []
     for topic, log_time, message in bag.messages([TRIAL, IMAGE], window.start_ns, window.end_ns):
         if topic == TRIAL:
@@ -88,12 +117,118 @@ def convert_trial(bag: Bag, window: pipeline.TrialWindow) -> list[dict[str, Any]
     return rows
 
 
-def _parameters(start: Any) -> dict[str, Any]:
+def requires(bag: Bag) -> tuple[str, ...]:
+    """The topics ``bag`` must carry: ``/afford/trial`` alone for a behaviour attempt (no pictures), else
+    :data:`REQUIRED_TOPICS`."""
+    attempt = TRIAL in bag.topics and _is_attempt(bag, pipeline.TrialWindow(0, None, None))
+    return (TRIAL,) if attempt else REQUIRED_TOPICS
+
+
+def _is_attempt(bag: Bag, window: pipeline.TrialWindow) -> bool:
+    """Whether the trial's first event names a behaviour (an attempt) rather than views."""
+    first = next(bag.messages([TRIAL], window.start_ns, window.end_ns), None)
+    if first is None:
+        return False
     try:
-        parameters = json.loads(start.parameters_json or "{}")
+        parameters = json.loads(first[2].parameters_json or "{}")
+    except ValueError:
+        return False  # the viewing path reports it
+    return isinstance(parameters, dict) and "behaviour" in parameters and "views" not in parameters
+
+
+def _attempt_record(bag: Bag, window: pipeline.TrialWindow) -> dict[str, Any]:
+    """A behaviour attempt's label record: its instance, behaviour, approach and whether it succeeded, from the
+    last event that carries the outcome."""
+    events = [message for _, _, message in bag.messages([TRIAL], window.start_ns, window.end_ns)]
+    start, parameters = events[0], _json(events[0])
+    if start.protocol and start.protocol != PROTOCOL:
+        raise pipeline.TrialError(f"recorded with protocol {start.protocol!r}, not {PROTOCOL!r}")
+    behaviour = parameters.get("behaviour")
+    if behaviour not in BEHAVIOURS:
+        raise pipeline.TrialError(f"the attempt's behaviour must be one of {', '.join(BEHAVIOURS)}, got {behaviour!r}")
+    outcome = next((o for o in (_json(e).get("outcome") for e in reversed(events)) if o is not None), None)
+    if not isinstance(outcome, dict) or not isinstance(outcome.get("success"), bool):
+        raise pipeline.TrialError("the attempt's events carry no outcome with a success flag (it did not finish?)")
+    instance = parameters.get("instance") or start.object_id
+    if not instance:
+        raise pipeline.TrialError("the attempt names no instance")
+    try:
+        approach = float(parameters["approach_deg"])
+    except (KeyError, TypeError, ValueError):
+        raise pipeline.TrialError("the attempt's parameters hold no approach_deg") from None
+    # named by what was tried, not by trial index: behaviour sessions of other instances may share a seed
+    return {"sample_id": f"{start.session}/{instance}/{behaviour}/{approach:g}",
+            ATTEMPT: {"instance": instance, "behaviour": behaviour, "approach_deg": approach,
+                      "success": outcome["success"]}}
+
+
+def _json(event: Any) -> dict[str, Any]:
+    try:
+        parameters = json.loads(event.parameters_json or "{}")
     except ValueError as error:
         raise pipeline.TrialError(f"the trial's parameters_json is not JSON ({error})") from None
-    if not isinstance(parameters, dict) or not isinstance(parameters.get("attributes"), dict):
+    if not isinstance(parameters, dict):
+        raise pipeline.TrialError("the trial's parameters_json is not a JSON object")
+    return parameters
+
+
+def affordances(attempts: Iterable[dict[str, Any]]) -> dict[str, dict[str, bool]]:
+    """Per instance, each affordance tried: present only if every approach of its behaviour succeeded (the
+    paper's rule; ``attempts`` are label records' ``attempt`` values)."""
+    labels: dict[str, dict[str, bool]] = {}
+    for attempt in attempts:
+        row = labels.setdefault(attempt["instance"], {})
+        name = BEHAVIOURS[attempt["behaviour"]]
+        row[name] = row.get(name, True) and attempt["success"]
+    return labels
+
+
+def join(rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The picture rows labelled with their instance's affordances, and what the join did; InputError when a
+    pictured instance's attempts are missing or incomplete (module docstring)."""
+    attempts = [row[ATTEMPT] for row in rows if ATTEMPT in row]
+    pictures = [row for row in rows if ATTEMPT not in row]
+    pictured = sorted({row["instance"] for row in pictures})
+    if not pictures:
+        raise InputError("the inputs hold behaviour attempts but no pictures to label; give the viewing session "
+                         "beside its behaviour session")
+    if not attempts:
+        raise InputError(f"the inputs hold no behaviour attempts to label the pictures with; convert the viewing "
+                         f"session with its behaviour session (afford record hermans2011 --behaviours "
+                         f"--instances {','.join(pictured)})")
+    tried: dict[str, dict[str, set[float]]] = {}
+    for attempt in attempts:
+        tried.setdefault(attempt["instance"], {}).setdefault(attempt["behaviour"], set()).add(attempt["approach_deg"])
+    if untried := [instance for instance in pictured if instance not in tried]:
+        raise InputError(f"no behaviour attempts of {_listed(untried)} among the inputs (pictured, so its "
+                         "affordances are needed); add their behaviour session")
+    for instance in pictured:
+        if missing := [b for b in BEHAVIOURS if b not in tried[instance]]:
+            raise InputError(f"{instance}'s behaviour attempts lack {', '.join(missing)}: its affordances are "
+                             "unknown (a trial failed to convert, or the behaviour session is incomplete)")
+        approaches = set().union(*tried[instance].values())
+        if fewer := [b for b, done in tried[instance].items() if done != approaches]:
+            raise InputError(f"{instance}'s {fewer[0]} was tried from fewer approaches than its other behaviours "
+                             f"({_degrees(tried[instance][fewer[0]])} of {_degrees(approaches)}): a lost attempt "
+                             "would make the affordance look present")
+    labels = affordances(attempts)
+    unused = sorted(tried.keys() - set(pictured))
+    joined = {"attempts": len(attempts), "instances": len(pictured),
+              "unpictured_instances": len(unused)} | ({"unpictured": unused} if unused else {})
+    return [row | labels[row["instance"]] for row in pictures], joined
+
+
+def _listed(names: list[str]) -> str:
+    return ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+
+
+def _degrees(approaches: set[float]) -> str:
+    return ", ".join(f"{a:g}°" for a in sorted(approaches))
+
+
+def _parameters(start: Any) -> dict[str, Any]:
+    parameters = _json(start)
+    if not isinstance(parameters.get("attributes"), dict):
         raise pipeline.TrialError("the trial's parameters hold no attributes (not a hermans2011 viewing trial?)")
     if missing := [name for name in ATTRIBUTE_LABELS if name not in parameters["attributes"]]:
         raise pipeline.TrialError(f"the trial's attributes lack {', '.join(missing)}")
@@ -124,12 +259,13 @@ def _row(start: Any, parameters: dict[str, Any], view: int, rgb: np.ndarray) -> 
     for name in ATTRIBUTE_LABELS:
         value = attributes[name]
         row[name] = float(value) if name in CONTINUOUS_ATTRIBUTES else bool(value)
-    row |= dict.fromkeys(AFFORDANCE_LABELS)  # from the behaviour session, not joined yet (module docstring)
+    row |= dict.fromkeys(AFFORDANCE_LABELS)  # labelled by join() from the behaviour attempts
     row |= {column: float(v) for column, v in zip(COLOUR_COLUMNS, lab_histogram(rgb), strict=True)}
     return row
 
 
 CONVERTER = pipeline.Converter(
     protocol=PROTOCOL, schema=HERMANS2011_IMAGES, version=VERSION, params={"lab_bins": list(LAB_BINS)},
-    required_topics=REQUIRED_TOPICS, convert_trial=convert_trial, topic_types=TOPICS,
+    required_topics=REQUIRED_TOPICS, convert_trial=convert_trial, topic_types=TOPICS, requires=requires,
+    finalise=join,
 )

@@ -87,6 +87,14 @@ class Converter:
     """The message types each topic read may carry (``{topic: types}``); topics left out are not checked."""
     auxiliary: tuple[str, ...] = ()
     """Names of the bags in a session directory that hold no trials (ridge2013's ``calibration.mcap``)."""
+    requires: Callable[[Bag], tuple[str, ...]] | None = None
+    """The topics a given bag must carry, for a protocol whose bags are of several kinds (hermans2011: a
+    behaviour attempt carries no pictures); None: ``required_topics``. A module-level function."""
+    finalise: Callable[[list[dict[str, Any]]], tuple[list[dict[str, Any]], dict[str, Any]]] | None = None
+    """A join across trials after all are converted (hermans2011: pictures labelled by the behaviour attempts):
+    every trial's rows, sorted by sample_id, in; the table's rows and what the join did (kept in the table's
+    metadata as ``joined`` and reported) out. It raises InputError (one line, exit 2, nothing written) for
+    inputs that do not join. A module-level function."""
 
     def fingerprint(self) -> str:
         """sha256 of the protocol, converter version and parameters."""
@@ -116,6 +124,8 @@ class ConversionSummary:
     allow_failures: bool = False
     samples: int | None = None
     """Rows written (a trial may give several: hermans2011); None: one a trial converted or cached."""
+    joined: dict[str, Any] = field(default_factory=dict)
+    """What the converter's ``finalise`` join did (empty without one)."""
 
     @property
     def ok(self) -> bool:
@@ -138,6 +148,7 @@ class ConversionSummary:
                  f"{self.cached} from cache); {len(self.failures)} failed"]
         lines += [f"  failed: {failure.source}: {failure.reason}" for failure in self.failures]
         lines += [f"  damaged: {damage.source}: {damage.reason}" for damage in self.damaged]
+        lines += [f"  joined: {key}: {value}" for key, value in self.joined.items()]
         return "\n".join(lines)
 
 
@@ -219,13 +230,17 @@ def run(converter: Converter, inputs: Iterable[Path], out: Path, *, topic_map: P
             first = summary.failures[0] if summary.failures else Failure("inputs", "no trials found")
             raise ConversionFailed(f"no trial converted ({len(summary.failures)} failed); "
                                    f"{first.source}: {first.reason}")
+        rows = [collector.kept[sample_id][1] for sample_id in sorted(collector.kept)]
+        if converter.finalise is not None:
+            rows, summary.joined = converter.finalise(rows)
+            summary.samples = len(rows)
         meta = {"converter": {"protocol": converter.protocol, "version": converter.version,
                               "params": converter.params},
                 "topic_map": map_text or None, "sources": dict(sorted(collector.digests.items()))}
-        write_table([row for _, row in collector.kept.values()], out, converter.schema,
-                    provenance=provenance.collect(meta),
-                    extra_metadata={"failures": [{"source": f.source, "reason": f.reason} for f in summary.failures],
-                                    "damaged": [{"source": d.source, "reason": d.reason} for d in summary.damaged]})
+        extra = {"failures": [{"source": f.source, "reason": f.reason} for f in summary.failures],
+                 "damaged": [{"source": d.source, "reason": d.reason} for d in summary.damaged]}
+        write_table(rows, out, converter.schema, provenance=provenance.collect(meta),
+                    extra_metadata=extra | ({"joined": summary.joined} if converter.finalise is not None else {}))
     summary.seconds = time.perf_counter() - started
     return summary
 
@@ -465,7 +480,8 @@ def _topic_problem(bag: Bag, converter: Converter) -> str | None:
     """Why ``bag``'s topics cannot serve ``converter`` (types first, then missing topics), or None."""
     if wrong := type_errors(bag.topics, converter.topic_types):
         return f"{'; '.join(wrong)} (check the types of the topics --topic-map renames)"
-    if missing := [t for t in converter.required_topics if t not in bag.topics]:
+    required = converter.required_topics if converter.requires is None else converter.requires(bag)
+    if missing := [t for t in required if t not in bag.topics]:
         return (f"missing required topic{'s' * (len(missing) > 1)} {', '.join(missing)} "
                 f"(has {', '.join(sorted(bag.topics)) or 'none'}; map other names with --topic-map)")
     return None

@@ -11,7 +11,8 @@ camera), with its error. One trial is one object instance; the default session v
 images of each category spread over its instances (:func:`paper_views`): 375 images, 55 to 67 a category.
 A behaviour session (``--behaviours``, :mod:`recorder.hermans2011_behaviours`) instead tries the paper's
 seven behaviours on every instance from each of :data:`APPROACHES_DEG`, one trial an attempt: the affordance
-ground truth, found by trying.
+ground truth, found by trying, which ``afford convert VIEWING BEHAVIOURS --protocol hermans2011`` joins onto
+the pictures.
 
 The robot (one articulation): a 45.5 × 38.1 × 23.7 cm base of 9 kg on two 19.5 cm wheels 33 cm apart and a
 swivelling rear caster wheel (the Pioneer 3-DX datasheet; its two passive joints are not in ``JOINTS``), a pan

@@ -48,7 +48,9 @@ A trial MCAP of an attempt (``afford record hermans2011 --behaviours``) carries 
 (trial_start, action_start, action_end, trial_end; ``action`` is the behaviour; the parameters JSON holds the
 instance, its attributes, the behaviour, the approach, the physics model, and from action_end on ``outcome``:
 ``success`` and the ``measures`` that decided it), and at 30 Hz ``/joint_states`` (:attr:`Pioneer.JOINTS`),
-``/odom``, ``/ptz/state`` and ``/groundtruth/objects``, as the viewing sessions write them.
+``/odom``, ``/ptz/state`` and ``/groundtruth/objects``, as the viewing sessions write them. The converter reads
+the outcome from ``/afford/trial`` alone and labels the viewing session's pictures with :func:`affordances`'
+rule (``converters.hermans2011``).
 """
 
 from __future__ import annotations

@@ -1,9 +1,13 @@
 """hermans2011 conversion of a tiny real quick recording (two instances, two views each, recorded once per
-module, at the quick 384 x 240): one row per picture with its PNG, LAB histogram and labels; bad input
-is one error line."""
+module, at the quick 384 x 240) joined with a behaviour session (one attempt recorded, the others copies of it
+with their stated outcomes): one row per picture with its PNG, LAB histogram, attributes and the affordances
+of its instance's attempts; bad input is one error line."""
 
 from __future__ import annotations
 
+import dataclasses
+import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -17,10 +21,15 @@ from afford_data.writer import RecordingWriter
 from converters import hermans2011 as converter
 from converters import hermans2011_features as features
 from recorder import hermans2011 as recorder
+from recorder import hermans2011_behaviours as behaviours
 from recorder import hermans2011_objects as objects
+from recorder.session import first_trials
 
 INSTANCES = ("ball_01", "towel_01")
 VIEWS = 2
+BEHAVING = (*INSTANCES, "box_01")
+"""The instances of the behaviour session: the viewed ones and one that was not viewed."""
+ATTEMPTS = len(BEHAVING) * len(recorder.BEHAVIOURS) * len(recorder.APPROACHES_DEG)
 
 
 @pytest.fixture(scope="module")
@@ -29,11 +38,79 @@ def session(tmp_path_factory: pytest.TempPathFactory) -> Path:
                                    instances=",".join(INSTANCES), views=VIEWS, seed=3)
 
 
+OUTCOMES = {
+    "ball_01": {"traverse": (False, False, False)},
+    "towel_01": {"shove": (False, False, False), "grasp": (True, False, True)},
+}
+"""The outcome of each (instance, behaviour) from each approach in the assembled behaviour session (success where
+not listed): a ball rolls but is not driven over; a towel is driven over, does not roll, and is grasped from two
+approaches of three only (so, by the paper's rule, not graspable). The physics behind such outcomes is tested in
+tests/recording/test_hermans2011_behaviours.py; here they are the bags' stated outcomes."""
+
+
+def stated(instance: str, behaviour: str, approach: int) -> bool:
+    return OUTCOMES.get(instance, {}).get(behaviour, (True,) * len(recorder.APPROACHES_DEG))[approach]
+
+
+def attempt_copy(recorded: Path, target: Path, index: int, instance: str, behaviour: str, approach: int) -> Path:
+    """A copy of the recorded attempt ``recorded`` whose ``/afford/trial`` events say it was trial ``index``, an
+    attempt of ``behaviour`` on ``instance`` from the ``approach``-th approach with its :func:`stated` outcome."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with open_bag(recorded, None) as bag, RecordingWriter(target, fsync=False) as writer:
+        for topic, log_time, message in bag.messages():
+            if topic == converter.TRIAL:
+                parameters = json.loads(message.parameters_json)
+                parameters |= {"instance": instance, "behaviour": behaviour,
+                               "affordance": behaviours.AFFORDANCES[behaviour],
+                               "approach_deg": recorder.APPROACHES_DEG[approach]}
+                if "outcome" in parameters:
+                    parameters["outcome"]["success"] = stated(instance, behaviour, approach)
+                message = dataclasses.replace(message, trial_index=index, object_id=instance, action=behaviour,
+                                              parameters_json=json.dumps(parameters, sort_keys=True))
+            writer.write(topic, message, log_time)
+    return target
+
+
 @pytest.fixture(scope="module")
-def table(session: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+def recorded_attempt(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One attempt recorded by the behaviour session (ball_01 pushed from the first approach)."""
+    with first_trials(1):
+        session = recorder.record_session(tmp_path_factory.mktemp("attempt") / "s", instances="ball_01",
+                                          behaviours=True, seed=4)
+    return session / "trial-00000.mcap"
+
+
+@pytest.fixture(scope="module")
+def behaviour_session(recorded_attempt: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A behaviour session of the viewed instances (and box_01, not viewed): every behaviour from every approach,
+    one trial each, as the recorder orders them; the recorded attempt, and copies of it for the others."""
+    config = recorder.make_config(instances=",".join(BEHAVING), behaviours=True)
+    folder = tmp_path_factory.mktemp("behaviours") / "behaviours"
+    for index in range(config.trials):
+        instance, behaviour, approach = config.attempt(index)
+        attempt_copy(recorded_attempt, folder / f"trial-{index:05d}.mcap", index, instance, behaviour,
+                     recorder.APPROACHES_DEG.index(approach))
+    return folder
+
+
+@pytest.fixture(scope="module")
+def table(session: Path, behaviour_session: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The table converted from the viewing session and its behaviour session."""
     out = tmp_path_factory.mktemp("hermans2011-table") / "features.parquet"
-    assert cli.main(["convert", str(session), "--protocol", "hermans2011", "--out", str(out)]) == 0
+    assert cli.main(["convert", str(session), str(behaviour_session), "--protocol", "hermans2011",
+                     "--out", str(out)]) == 0
     return out
+
+
+def attempts_of(folder: Path) -> list[behaviours.Attempt]:
+    """The attempts of a behaviour session, read back from the outcome their events carry."""
+    found = []
+    for trial in sorted(folder.glob("trial-*.mcap")):
+        with open_bag(trial, None) as bag:
+            last = json.loads(list(bag.messages([converter.TRIAL]))[-1][2].parameters_json)
+        found.append(behaviours.Attempt(last["instance"], last["behaviour"], last["approach_deg"],
+                                        last["outcome"]["success"], {}))
+    return found
 
 
 def pictures(trial: Path) -> list[np.ndarray]:
@@ -58,7 +135,7 @@ def test_each_picture_is_one_row_with_its_png_lab_histogram_and_the_instance_lab
         truth = instance.attributes()
         assert all(row[name] == (bool(value) if name.startswith(("shape_", "colour_", "material_")) else value)
                    for name, value in truth.items())
-        assert all(row[name] is None for name in converter.AFFORDANCE_LABELS)  # not joined yet
+        assert all(isinstance(row[name], bool) for name in converter.AFFORDANCE_LABELS)  # joined: see below
     lab = converted.view("colour")
     assert np.allclose(lab.sum(axis=1), 1.0)
     assert np.allclose(lab[0], features.lab_histogram(recorded[0]))
@@ -76,13 +153,17 @@ def test_the_split_vocabularies_come_from_the_table_pictures_of_the_training_row
         assert np.allclose(matrix.sum(axis=1), 1.0)
 
 
-def test_a_second_conversion_takes_every_row_from_the_cache_and_writes_the_same_rows(session: Path,
-                                                                                    table: Path) -> None:
+def test_a_second_conversion_takes_every_row_from_the_cache_and_writes_the_same_bytes(
+        session: Path, behaviour_session: Path, table: Path, tmp_path: Path) -> None:
     before = read_table(table).table
-    summary = converter.convert([session], table)
-    assert summary.ok and summary.cached == len(INSTANCES) and summary.converted == 0
+    summary = converter.convert([session, behaviour_session], table)
+    assert summary.ok and summary.cached == len(INSTANCES) + ATTEMPTS and summary.converted == 0
     assert summary.rows == len(INSTANCES) * VIEWS and f"wrote {summary.rows} rows" in str(summary)
+    assert f"joined: attempts: {ATTEMPTS}" in str(summary)
     assert read_table(table).table.equals(before)  # the PNG bytes too, through the cache's JSON
+    again = tmp_path / "again.parquet"  # inputs in another order, converted afresh (two workers: the slow test)
+    assert converter.convert([behaviour_session, session], again).converted == len(INSTANCES) + ATTEMPTS
+    assert again.read_bytes() == table.read_bytes()  # (the provenance names the git revision: convert both now)
 
 
 def rewrite(source: Path, target: Path, *, drop_picture: int | None = None, rename: dict[str, str] | None = None
@@ -120,3 +201,109 @@ def test_pictures_on_another_topic_are_one_error_line_naming_it(session: Path, t
     error = capsys.readouterr().err.strip().splitlines()
     assert len(error) == 1 and "missing required topic /camera/color/image_raw" in error[0], error
     assert not out.exists()
+
+
+# --- the join with the behaviour session ------------------------------------------------------------------
+
+
+def test_the_recorded_attempt_carries_its_outcome_where_the_converter_reads_it(recorded_attempt: Path) -> None:
+    with open_bag(recorded_attempt, None) as bag:
+        events = [message for _, _, message in bag.messages([converter.TRIAL])]
+        assert converter.requires(bag) == (converter.TRIAL,)  # no pictures needed in an attempt
+    end = json.loads(events[-1].parameters_json)
+    assert end["behaviour"] == "push" and end["instance"] == "ball_01" and end["outcome"]["success"] is True
+    assert converter.BEHAVIOURS == behaviours.AFFORDANCES  # one mapping, stated on both sides
+
+
+def test_every_picture_is_labelled_with_its_instance_affordances_by_the_papers_rule(table: Path,
+                                                                                   behaviour_session: Path) -> None:
+    converted = read_table(table)
+    assert len(converted) == len(INSTANCES) * VIEWS  # the attempts are labels, not rows
+    truth = behaviours.affordances(attempts_of(behaviour_session))
+    for row in converted.table.to_pylist():
+        assert {name: row[name] for name in converter.AFFORDANCE_LABELS} == truth[row["instance"]]
+    labels = {row["instance"]: row for row in converted.table.to_pylist()}
+    assert labels["ball_01"]["rollable"] and not labels["ball_01"]["traversable"]
+    assert labels["towel_01"]["traversable"] and not labels["towel_01"]["rollable"]
+    assert not labels["towel_01"]["graspable"] and labels["towel_01"]["liftable"]  # grasped from 2 of 3 only
+
+
+def test_the_joined_table_records_both_sessions_and_the_unpictured_attempts(table: Path) -> None:
+    meta = read_table(table).schema_meta
+    sources = meta["provenance"]["sources"]
+    assert {name.split("/")[0] for name in sources} == {"session", "behaviours"}
+    assert len(sources) == len(INSTANCES) + ATTEMPTS
+    assert meta["extra"]["joined"] == {"attempts": ATTEMPTS, "instances": 2, "unpictured_instances": 1,
+                                       "unpictured": ["box_01"]}
+
+
+def refused(inputs: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> str:
+    """The one error line of converting ``inputs`` (exit 2, no table written)."""
+    out = tmp_path / "refused.parquet"
+    assert cli.main(["convert", *map(str, inputs), "--protocol", "hermans2011", "--out", str(out)]) == 2
+    error = [line for line in capsys.readouterr().err.splitlines() if not line.startswith("convert hermans2011: ")]
+    assert len(error) == 1 and error[0].startswith("afford: error:"), error
+    assert not out.exists()
+    return error[0]
+
+
+def subset(behaviour_session: Path, tmp_path: Path, keep: Callable[[tuple[str, str, float]], bool]) -> Path:
+    """A behaviour session of the attempts of ``behaviour_session`` that ``keep`` keeps."""
+    config = recorder.make_config(instances=",".join(BEHAVING), behaviours=True)
+    folder = tmp_path / "some-behaviours"
+    folder.mkdir(parents=True)
+    for index in range(config.trials):
+        if keep(config.attempt(index)):
+            (folder / f"trial-{index:05d}.mcap").symlink_to(behaviour_session / f"trial-{index:05d}.mcap")
+    return folder
+
+
+def test_pictures_without_behaviour_attempts_or_attempts_without_pictures_are_refused(
+        session: Path, behaviour_session: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert "no behaviour attempts to label the pictures with" in refused([session], tmp_path, capsys)
+    assert "behaviour attempts but no pictures to label" in refused([behaviour_session], tmp_path, capsys)
+
+
+def test_a_pictured_instance_without_attempts_is_refused(session: Path, behaviour_session: Path, tmp_path: Path,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    some = subset(behaviour_session, tmp_path, lambda attempt: attempt[0] != "towel_01")
+    assert "no behaviour attempts of towel_01 among the inputs" in refused([session, some], tmp_path, capsys)
+
+
+def test_an_instance_missing_a_behaviour_or_an_approach_is_refused(session: Path, behaviour_session: Path,
+                                                                   tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    no_traverse = subset(behaviour_session, tmp_path / "a", lambda a: a[:2] != ("towel_01", "traverse"))
+    assert "towel_01's behaviour attempts lack traverse" in refused([session, no_traverse], tmp_path, capsys)
+    one_lost = subset(behaviour_session, tmp_path / "b", lambda a: a != ("ball_01", "shove", 90.0))
+    error = refused([session, one_lost], tmp_path, capsys)
+    assert "ball_01's shove was tried from fewer approaches than its other behaviours (0°, 180° of 0°, 90°, 180°)" \
+        in error
+
+
+@pytest.mark.slow
+def test_a_recorded_behaviour_session_labels_the_pictures_as_its_physics_decided(session: Path,
+                                                                                  tmp_path: Path) -> None:
+    """The whole chain on real attempts (42, a few minutes on 2 cores), converted on two workers: the
+    converter's labels are the recorder's rule on the outcomes the physics gave, in the same bytes as on one."""
+    tried = recorder.record_session(tmp_path / "behaviours", instances=",".join(INSTANCES), behaviours=True, seed=4)
+    out, alone = tmp_path / "t.parquet", tmp_path / "alone.parquet"
+    assert cli.main(["convert", str(session), str(tried), "--protocol", "hermans2011", "--out", str(out),
+                     "--workers", "2"]) == 0
+    assert converter.convert([session, tried], alone).ok and alone.read_bytes() == out.read_bytes()
+    summaries = json.loads((tried / "session.json").read_text())["trials"]
+    truth = behaviours.affordances(behaviours.Attempt(t["instance"], t["behaviour"], t["approach_deg"], t["success"],
+                                                      t["measures"]) for t in summaries)
+    rows = read_table(out).table.to_pylist()
+    assert all({name: row[name] for name in converter.AFFORDANCE_LABELS} == truth[row["instance"]] for row in rows)
+    assert truth["ball_01"]["rollable"] and not truth["ball_01"]["traversable"]
+    assert truth["towel_01"]["traversable"] and not truth["towel_01"]["rollable"]
+
+
+def test_behaviour_sessions_of_other_instances_with_the_same_seed_join(session: Path, behaviour_session: Path,
+                                                                       table: Path, tmp_path: Path) -> None:
+    balls = subset(behaviour_session, tmp_path / "a", lambda attempt: attempt[0] == "ball_01")
+    towels = subset(behaviour_session, tmp_path / "b", lambda attempt: attempt[0] == "towel_01")
+    out = tmp_path / "t.parquet"  # both sessions are hermans2011-s4: the attempts are named by what was tried
+    assert converter.convert([session, balls, towels], out).ok
+    assert read_table(out).table.equals(read_table(table).table)

@@ -54,10 +54,12 @@ def stated(instance: str, behaviour: str, approach: int) -> bool:
 
 def attempt_copy(recorded: Path, target: Path, index: int, instance: str, behaviour: str, approach: int) -> Path:
     """A copy of the recorded attempt ``recorded`` whose ``/afford/trial`` events say it was trial ``index``, an
-    attempt of ``behaviour`` on ``instance`` from the ``approach``-th approach with its :func:`stated` outcome."""
+    attempt of ``behaviour`` on ``instance`` from the ``approach``-th approach with its :func:`stated` outcome;
+    the events alone but for trial 0 (what the converter reads: a real robot's bag with the outcomes logged by
+    hand is such a bag; copying the 30 Hz state too took 0.2 s a trial)."""
     target.parent.mkdir(parents=True, exist_ok=True)
     with open_bag(recorded, None) as bag, RecordingWriter(target, fsync=False) as writer:
-        for topic, log_time, message in bag.messages():
+        for topic, log_time, message in bag.messages(None if index == 0 else [converter.TRIAL]):
             if topic == converter.TRIAL:
                 parameters = json.loads(message.parameters_json)
                 parameters |= {"instance": instance, "behaviour": behaviour,

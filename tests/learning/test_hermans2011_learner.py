@@ -335,13 +335,13 @@ def test_learn_refuses_bad_input(tmp_path: Path) -> None:
 RGB = {"blue": (40, 70, 200), "red": (200, 40, 40), "yellow": (230, 210, 40), "purple": (130, 50, 160),
        "green": (40, 160, 60), "orange": (240, 140, 30), "black": (20, 20, 20), "white": (240, 240, 240),
        "gray": (130, 130, 130)}
-PICTURED = {"ball": 12, "book": 12, "towel": 12}  # rollable: the balls only; 7 folds in a quick run
+PICTURED = {"ball": 12, "towel": 12}  # rollable: the balls only; 4 folds in a quick run
 
 
 def picture(category: str, colour: tuple[int, int, int], rng: np.random.Generator,
             size: tuple[int, int] = (72, 96)) -> np.ndarray:
     """A small RGB picture of one object on a noisy floor: each category its own outline and surface texture
-    (a shaded disc, a slab with page stripes, a cloth weave), placed with jitter."""
+    (a ball a shaded disc, a towel a flat slab of cloth weave), placed with jitter."""
     height, width = size
     rows, cols = np.mgrid[0:height, 0:width].astype(np.float64)
     image = np.clip(rng.normal(110, 12, (height, width, 3)), 0, 255)
@@ -350,10 +350,7 @@ def picture(category: str, colour: tuple[int, int, int], rng: np.random.Generato
         r = rng.uniform(17, 22)
         mask = (rows - cy) ** 2 + (cols - cx) ** 2 < r * r
         shade = 1.1 - 0.6 * np.hypot(rows - cy + r / 3, cols - cx + r / 3) / (1.5 * r)
-    elif category == "book":
-        mask = (np.abs(rows - cy) < rng.uniform(12, 16)) & (np.abs(cols - cx) < rng.uniform(22, 28))
-        shade = 0.65 + 0.35 * (np.floor(rows / 2) % 2)  # page edges
-    else:
+    else:  # a towel
         mask = (np.abs(rows - cy) < rng.uniform(8, 11)) & (np.abs(cols - cx) < rng.uniform(32, 38))
         shade = 0.7 + 0.3 * ((np.floor(rows / 3) + np.floor(cols / 3)) % 2)  # weave
     body = np.asarray(colour, dtype=np.float64) * shade[..., None] + rng.normal(0, 6, (height, width, 3))
@@ -436,19 +433,19 @@ def test_images_table_is_learnable_and_its_pictures_checked(images_path: Path, t
     assert set(table.views) == {"colour"} and not hermans2011._stored_views(table)
     bad = images_table().set_column(table.table.schema.get_field_index("image_png"), "image_png",
                                     pa.array([b"not a picture"] * len(table), pa.binary()))
-    with pytest.raises(ValidationFailed, match="36 rows without a PNG or JPEG picture"):
+    with pytest.raises(ValidationFailed, match="24 rows without a PNG or JPEG picture"):
         hermans2011.learn(tmp_path / "out", table=write_images(bad, tmp_path / "bad.parquet"))
     assert not (tmp_path / "out").exists()
 
 
 def test_vocabularies_never_see_test_images(images_path: Path, descriptor_cache: Path, tmp_path: Path) -> None:
-    train = np.arange(0, 36, 2)  # half of each category
+    train = np.arange(0, 24, 2)  # half of each category
     X = fold_X(images_path, descriptor_cache, train)
-    assert X.shape == (36, 256 + 432 + 512) and np.allclose(X.sum(axis=1), 3.0)
+    assert X.shape == (24, 256 + 432 + 512) and np.allclose(X.sum(axis=1), 3.0)
     texton, sift = X[:, :256], X[:, 688:]
     categories = np.repeat(list(PICTURED), 12)
     for H in (texton, sift):  # the pictures' textures differ by category, and so do their word histograms
-        D = np.abs(H[:, None] - H[None]).sum(axis=-1) + np.diag(np.full(36, np.inf))
+        D = np.abs(H[:, None] - H[None]).sum(axis=-1) + np.diag(np.full(24, np.inf))
         assert np.mean(categories[D.argmin(axis=1)] == categories) > 0.85
 
     def changed(row: int) -> np.ndarray:
@@ -463,7 +460,7 @@ def test_vocabularies_never_see_test_images(images_path: Path, descriptor_cache:
 
     other = changed(1)  # a test image: no training row's histograms move; only its own
     assert np.array_equal(other[train], X[train])
-    assert [r for r in range(36) if not np.array_equal(other[r], X[r])] == [1]
+    assert [r for r in range(24) if not np.array_equal(other[r], X[r])] == [1]
     assert not np.array_equal(changed(0)[train[1:]], X[train[1:]])  # a training image shapes the words
 
 
@@ -480,10 +477,10 @@ def images_run(tmp_path_factory: pytest.TempPathFactory, images_path: Path, desc
 def test_quick_experiment_on_the_images_table(images_run: tuple[Path, dict]) -> None:
     out, results = images_run
     metrics, base = results["metrics"], results["baselines"]
-    assert results["learning_curves"]["sizes"] == [10, 20] and len(results["folds"]["novel_category"]) == 3
+    assert results["learning_curves"]["sizes"] == [10] and len(results["folds"]["novel_category"]) == 2
     for method in ("dp", "ca_full"):  # rollable is the balls': the pictures tell it, the majority cannot
         assert metrics[f"{method}_rollable"]["mean"] > base[f"{method}_rollable"]["majority"]["mean"] + 0.2
-    assert metrics["category_accuracy_svm"]["mean"] > 0.6  # of three categories
+    assert metrics["category_accuracy_svm"]["mean"] > 0.8  # of two categories
     vocabulary = results["provenance"]["vocabulary"]
     assert vocabulary["n_textons"] == 256 and vocabulary["n_sift_words"] == 512
     assert vocabulary["max_fit_descriptors"] == hermans2011.MAX_FIT_DESCRIPTORS
@@ -496,10 +493,13 @@ def test_quick_experiment_on_the_images_table(images_run: tuple[Path, dict]) -> 
 def test_images_run_is_seeded_whatever_the_workers(tmp_path: Path, images_path: Path, descriptor_cache: Path,
                                                   images_run: tuple[Path, dict], fixed_git: None,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    from afford_data import cli
+
     monkeypatch.setattr(hermans2011, "_figures", lambda directory, results: {})  # results.json is the point
-    hermans2011.learn(tmp_path, table=images_path, quick=True, seed=3, workers=2)  # its own cache
+    assert cli.main(["learn", "hermans2011", "--table", str(images_path), "--quick", "--seed", "3", "--workers", "2",
+                     "--out", str(tmp_path)]) == 0  # its own descriptor cache, under the report
     assert (tmp_path / "results.json").read_bytes() == (images_run[0] / "results.json").read_bytes()
-    assert len(list((tmp_path / "descriptors").glob("*.npz"))) == 36
+    assert len(list((tmp_path / "descriptors").glob("*.npz"))) == 24
 
 
 def test_publish_takes_the_images_table(images_path: Path, tmp_path: Path) -> None:

@@ -10,7 +10,7 @@ writes bench/results/hermans2011_learn.json; exits 1 when 2 workers are not at l
 The multichannel χ² kernel assembly against a naive per-pair loop is ``bench/bench_kernels.py`` (the
 hermans2011 fold: 260 × 115 images, channels 256 / 432 / 512).
 
-    .venv/bin/python bench/bench_hermans2011_learn.py [--per-category 10] [--resolution 192x120]
+    .venv/bin/python bench/bench_hermans2011_learn.py [--per-category 6] [--resolution 128x80]
 """
 
 from __future__ import annotations
@@ -98,8 +98,8 @@ def images_table(per_category: int, height: int, width: int, seed: int = 0) -> p
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--per-category", type=int, default=10, help="pictures per category (default 10: 60)")
-    parser.add_argument("--resolution", default="192x120", help="WxH of the pictures (default 192x120)")
+    parser.add_argument("--per-category", type=int, default=6, help="pictures per category (default 6: 36)")
+    parser.add_argument("--resolution", default="128x80", help="WxH of the pictures (default 128x80)")
     args = parser.parse_args()
     width, height = (int(v) for v in args.resolution.split("x"))
     afford_data.provenance.git_revision = lambda directory: {"revision": "0" * 40, "dirty": False}

@@ -221,7 +221,7 @@ HERMANS2011_IMAGES = TableSchema(
 )
 """What ``afford convert --protocol hermans2011`` writes: the pictures, the LAB histogram and the labels, without
 the texton and SIFT histograms of :data:`HERMANS2011`, whose vocabularies are learned on each split's training
-images (``learners.hermans2011`` builds them per fold with ``converters.hermans2011_features.fold_histograms``).
+images (``learners.hermans2011`` builds them per fold with ``learners.hermans2011_vision.fold_histograms``).
 hermans2011's schema in :data:`SCHEMAS` (what ``afford publish`` and ``afford doctor`` check), as what the converter
 writes and a dataset publishes; the learner also takes a :data:`HERMANS2011` table (every view stored) as given."""
 

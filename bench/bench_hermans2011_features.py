@@ -1,5 +1,6 @@
-"""hermans2011 feature extraction (converters.hermans2011_features), images per second for each channel on one
-768 × 480 picture, with the library or former alternative beside it in the same run:
+"""hermans2011 feature extraction (``learners.hermans2011_vision``; the LAB histogram: ``converters.hermans2011``),
+images per second for each channel on one 768 × 480 picture, with the library or former alternative beside it
+in the same run:
 
 - colour: the LAB 12 × 6 × 6 histogram with ``cv2.calcHist`` against ``numpy.histogramdd`` of the same Lab pixels;
 - texton responses: the 48-filter Leung–Malik bank at the stride grid only (``strided_responses``) against
@@ -28,7 +29,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from converters import hermans2011_features as features
+from converters import hermans2011 as converter
+from learners import hermans2011_vision as features
 
 RESULTS = Path(__file__).resolve().parent / "results" / "hermans2011_features.json"
 WIDTH, HEIGHT = 768, 480
@@ -76,7 +78,7 @@ def paired(ours: Callable[[], object], theirs: Callable[[], object], pairs: int)
 
 def naive_lab(rgb: np.ndarray) -> np.ndarray:
     lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB).reshape(-1, 3)
-    hist, _ = np.histogramdd(lab, bins=features.LAB_BINS, range=[(0, 256)] * 3)
+    hist, _ = np.histogramdd(lab, bins=converter.LAB_BINS, range=[(0, 256)] * 3)
     return hist.ravel() / hist.sum()
 
 
@@ -106,8 +108,8 @@ def main() -> int:
     gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
     params = features.PARAMS
     step, sizes, stride = params.sift_step, params.sift_sizes, params.texton_stride
-    lab, lab_naive = features.lab_histogram(rgb), naive_lab(rgb)
-    colour = paired(lambda: features.lab_histogram(rgb), lambda: naive_lab(rgb), RUNS)
+    lab, lab_naive = converter.lab_histogram(rgb), naive_lab(rgb)
+    colour = paired(lambda: converter.lab_histogram(rgb), lambda: naive_lab(rgb), RUNS)
     strided, whole = features.strided_responses(gray, stride), whole_image_textons(gray, stride)
     texton_difference = float(np.abs(strided - whole).max())
     textons = paired(lambda: features.strided_responses(gray, stride), lambda: whole_image_textons(gray, stride),

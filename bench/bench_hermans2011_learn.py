@@ -31,7 +31,7 @@ import sklearn
 import afford_data.provenance
 from afford_data.schemas import HERMANS2011_IMAGES
 from afford_data.tables import write_table
-from converters.hermans2011_features import encode_png, lab_histogram
+from converters.hermans2011 import encode_png, lab_histogram
 from learners import hermans2011
 
 RESULTS = Path(__file__).resolve().parent / "results" / "hermans2011_learn.json"

@@ -6,7 +6,7 @@ of view ``k`` is the first ``/camera/color/image_raw`` at or after the trial's `
 A row holds the picture itself (lossless PNG, ``image_png``), its LAB colour histogram (the ``colour`` view),
 the instance's category, its 23 attributes from the trial's parameters, and its seven affordances, in
 :data:`afford_data.schemas.HERMANS2011_IMAGES`. The texton and dense-SIFT histograms are not computed here: their
-vocabularies are learned on each split's training images (:func:`converters.hermans2011_features.fold_histograms`).
+vocabularies are learned on each split's training images, by the learner (:mod:`learners.hermans2011_vision`).
 
 The seven affordances are not in a viewing session: the robot finds them by trying, in a behaviour session
 (``afford record hermans2011 --behaviours``, one attempt a trial). So the table is converted from both::
@@ -43,13 +43,13 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 
 from afford_data.errors import InputError
 from afford_data.reader import Bag, image_pixels
 from afford_data.schemas import HERMANS2011, HERMANS2011_IMAGES
 from converters import pipeline
-from converters.hermans2011_features import LAB_BINS, encode_png, lab_histogram
 
 PROTOCOL = "hermans2011"
 VERSION = "2"
@@ -68,6 +68,7 @@ ATTEMPT = "attempt"
 ATTRIBUTE_LABELS = tuple(name for name in HERMANS2011.labels if name not in AFFORDANCE_LABELS)
 CONTINUOUS_ATTRIBUTES = ("height_cm", "width_cm", "weight_kg")
 COLOUR_COLUMNS = HERMANS2011_IMAGES.view_columns("colour")
+LAB_BINS = (12, 6, 6)
 
 
 def convert(inputs: list[Path], out: Path, *, topic_map: Path | None = None, workers: int = 1,
@@ -224,6 +225,24 @@ def _listed(names: list[str]) -> str:
 
 def _degrees(approaches: set[float]) -> str:
     return ", ".join(f"{a:g}°" for a in sorted(approaches))
+
+
+def lab_histogram(rgb: np.ndarray, bins: tuple[int, int, int] = LAB_BINS) -> np.ndarray:
+    """The L1-normalised LAB colour histogram of the whole image (``rgb`` (H, W, 3) uint8), L-major
+    (index = (l·6 + a)·6 + b): OpenCV's 8-bit Lab (L·255/100, a + 128, b + 128), each channel in equal bins of
+    [0, 256), so L over [0, 100] and a, b over [−128, 127]."""
+    lab = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2LAB)
+    hist = cv2.calcHist([lab], [0, 1, 2], None, list(bins), [0, 256, 0, 256, 0, 256]).astype(np.float64).ravel()
+    return hist / hist.sum()
+
+
+def encode_png(rgb: np.ndarray) -> bytes:
+    """Lossless PNG bytes of an RGB image (deterministic: OpenCV's zlib at level 3, no timestamps)."""
+    ok, data = cv2.imencode(".png", cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR),
+                            [cv2.IMWRITE_PNG_COMPRESSION, 3])
+    if not ok:
+        raise ValueError(f"PNG encoding of a {rgb.shape} image failed")
+    return data.tobytes()
 
 
 def _parameters(start: Any) -> dict[str, Any]:

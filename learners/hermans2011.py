@@ -36,7 +36,7 @@ SIFT histograms are then built per fold, below) or a table with all three views 
   ``dragable`` (the paper's spelling), ``carryable``, ``traversable`` (the paper's Fig. 8 names).
 
 **Vocabularies per fold** (an images table): the texton (256 words) and dense-SIFT (512 words) vocabularies are
-fitted on each fold's training images only (``converters.hermans2011_features.fold_histograms``); test images are
+fitted on each fold's training images only (``learners.hermans2011_vision.fold_histograms``); test images are
 only mapped to words. Each picture's descriptors are extracted once per run and kept on disk
 (``DescriptorCache``, ``<out>/descriptors/`` unless ``cache`` names another directory, so a second run reads them).
 A full run fits ~160 pairs of vocabularies; what keeps that affordable: k-means is MiniBatchKMeans on at most
@@ -626,9 +626,9 @@ def _vocabulary_provenance(stored: bool) -> dict[str, Any] | None:
     """The vocabulary and descriptor parameters of an images table's folds (None: the table's own views)."""
     if stored:
         return None
-    from converters.hermans2011_features import PARAMS
+    from learners.hermans2011_vision import PARAMS
 
-    return {"fitted_on": "each fold's training images only (converters.hermans2011_features.fold_histograms)",
+    return {"fitted_on": "each fold's training images only (learners.hermans2011_vision.fold_histograms)",
             "n_textons": VIEWS["texton"], "n_sift_words": VIEWS["sift"], "kmeans": "MiniBatchKMeans, k-means++",
             "max_fit_descriptors": MAX_FIT_DESCRIPTORS, "max_image_descriptors": MAX_IMAGE_DESCRIPTORS,
             "descriptors": {k: list(v) if isinstance(v, tuple) else v for k, v in PARAMS.as_dict().items()
@@ -647,7 +647,7 @@ def _extract_all(executor: Any, feature_table: Any, cache: str) -> None:
 
 
 def _extract_one(task: dict[str, Any]) -> None:
-    from converters.hermans2011_features import DescriptorCache
+    from learners.hermans2011_vision import DescriptorCache
 
     DescriptorCache(Path(task["cache"])).get(task["image"])
 
@@ -701,7 +701,7 @@ def _data(source: dict[str, Any]) -> dict[str, Any]:
 def _descriptors(images: Sequence[bytes], cache: Path) -> list[Any]:
     """Each picture's cached descriptors, each kind bounded to ``MAX_IMAGE_DESCRIPTORS`` evenly spaced ones.
     One ``DescriptorCache`` per image: a shared one would hold every image's full descriptors in memory."""
-    from converters.hermans2011_features import DescriptorCache, ImageDescriptors
+    from learners.hermans2011_vision import DescriptorCache, ImageDescriptors
 
     def bounded(rows: np.ndarray) -> np.ndarray:
         if len(rows) <= MAX_IMAGE_DESCRIPTORS:
@@ -717,7 +717,7 @@ def _fold_data(data: dict[str, Any], train: np.ndarray, seed: int) -> dict[str, 
     (images table) texton and SIFT from vocabularies fitted on the ``train`` rows beside the stored colour."""
     if "descriptors" not in data:
         return data
-    from converters.hermans2011_features import VisualVocabulary, fold_histograms
+    from learners.hermans2011_vision import VisualVocabulary, fold_histograms
 
     vocabulary = VisualVocabulary(VIEWS["texton"], VIEWS["sift"], max_fit_descriptors=MAX_FIT_DESCRIPTORS)
     vocabulary_seed = int(np.random.SeedSequence([seed, 1]).generate_state(1)[0])

@@ -19,7 +19,7 @@ from afford_data.schemas import HERMANS2011_IMAGES
 from afford_data.tables import read_table
 from afford_data.writer import RecordingWriter
 from converters import hermans2011 as converter
-from converters import hermans2011_features as features
+from learners import hermans2011_vision as features
 from recorder import hermans2011 as recorder
 from recorder import hermans2011_behaviours as behaviours
 from recorder import hermans2011_objects as objects
@@ -140,7 +140,7 @@ def test_each_picture_is_one_row_with_its_png_lab_histogram_and_the_instance_lab
         assert all(isinstance(row[name], bool) for name in converter.AFFORDANCE_LABELS)  # joined: see below
     lab = converted.view("colour")
     assert np.allclose(lab.sum(axis=1), 1.0)
-    assert np.allclose(lab[0], features.lab_histogram(recorded[0]))
+    assert np.allclose(lab[0], converter.lab_histogram(recorded[0]))
     assert not np.allclose(lab[0], lab[VIEWS])  # a ball and a towel differ in colour
 
 

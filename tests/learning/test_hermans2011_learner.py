@@ -361,7 +361,7 @@ def picture(category: str, colour: tuple[int, int, int], rng: np.random.Generato
 def images_table(counts: dict[str, int] = PICTURED, seed: int = 0) -> pa.Table:
     """What the converter writes (HERMANS2011_IMAGES) for synthetic pictures: per image its PNG, its LAB
     histogram and its instance's attributes; affordances follow the attributes (no noise)."""
-    from converters.hermans2011_features import encode_png, lab_histogram
+    from converters.hermans2011 import encode_png, lab_histogram
 
     rng = np.random.default_rng(seed)
     columns: dict[str, list] = {name: [] for name in ("category", "instance", "image", "view", "image_png",
@@ -449,7 +449,7 @@ def test_vocabularies_never_see_test_images(images_path: Path, descriptor_cache:
         assert np.mean(categories[D.argmin(axis=1)] == categories) > 0.85
 
     def changed(row: int) -> np.ndarray:
-        from converters.hermans2011_features import encode_png
+        from converters.hermans2011 import encode_png
 
         table = images_table()
         images = table.column("image_png").to_pylist()

@@ -7,7 +7,8 @@ import cv2
 import numpy as np
 import pytest
 
-from converters import hermans2011_features as features
+from converters import hermans2011 as converter
+from learners import hermans2011_vision as features
 
 N_DERIVATIVE = len(features.LM_DERIVATIVE_SCALES) * features.LM_ORIENTATIONS  # filters per derivative order
 
@@ -66,15 +67,15 @@ def test_the_lab_histogram_sums_to_one_and_tells_red_from_blue() -> None:
     blue = np.zeros_like(red)
     blue[..., 2] = 220
     mixed = np.concatenate([red, blue], axis=1)
-    h_red, h_blue, h_mixed = (features.lab_histogram(image) for image in (red, blue, mixed))
+    h_red, h_blue, h_mixed = (converter.lab_histogram(image) for image in (red, blue, mixed))
     assert h_red.shape == (12 * 6 * 6,)
     for h in (h_red, h_blue, h_mixed):
         assert h.sum() == pytest.approx(1.0) and (h >= 0).all()
     assert h_red @ h_blue == 0  # no bin in common
     assert np.allclose(h_mixed, (h_red + h_blue) / 2)
-    _, a, b = np.unravel_index(np.argmax(h_red), features.LAB_BINS)
+    _, a, b = np.unravel_index(np.argmax(h_red), converter.LAB_BINS)
     assert a >= 4 and b >= 4  # red: a and b well above neutral (bins 3 of 6 and up)
-    _, a, b = np.unravel_index(np.argmax(h_blue), features.LAB_BINS)
+    _, a, b = np.unravel_index(np.argmax(h_blue), converter.LAB_BINS)
     assert b <= 1  # blue: b far below neutral
 
 
@@ -230,7 +231,7 @@ def test_vocabularies_are_fitted_on_the_training_images_only() -> None:
 
 
 def test_the_same_seed_gives_the_same_histograms_and_a_cache_hit_the_same_descriptors(tmp_path) -> None:
-    images = [features.encode_png(textured(seed)) for seed in range(3)]
+    images = [converter.encode_png(textured(seed)) for seed in range(3)]
     cache = features.DescriptorCache(tmp_path / "descriptors")
     first = cache.many(images)
     again = features.DescriptorCache(tmp_path / "descriptors").many(images)  # read back from disk

@@ -1,12 +1,13 @@
-"""hermans2011 image features (paper §IV-A, spec §5): Leung–Malik texton responses, the LAB colour histogram,
-dense SIFT, and the bag-of-words vocabularies that turn texton responses and SIFT descriptors into histograms.
+"""hermans2011 texton and dense-SIFT features (paper §IV-A, spec §5): Leung–Malik texton responses, dense SIFT,
+and the bag-of-words vocabularies that turn them into histograms.
 
-The LAB histogram depends on the image alone and goes into the feature table. Texton and SIFT histograms
-depend on a vocabulary learned by k-means on the *training* images of a split, so they are part of the split's
-fitted state: :func:`extract` computes an image's vocabulary-free descriptors once (:class:`ImageDescriptors`,
-cached by :class:`DescriptorCache`), and :class:`VisualVocabulary` (a scikit-learn transformer) is fitted on
-the training images' descriptors and maps any image to its two histograms. :func:`split_views` (on a converted
-table) or :func:`fold_histograms` (on descriptors) is the one call a learner makes per split.
+Texton and SIFT histograms depend on a vocabulary learned by k-means on the *training* images of a split, so they
+are part of the split's fitted state, not of the feature table: they live with the learner (the converter stores
+the pictures and their LAB histograms, ``converters.hermans2011``). :func:`extract` computes an image's
+vocabulary-free descriptors once (:class:`ImageDescriptors`, cached by :class:`DescriptorCache`), and
+:class:`VisualVocabulary` (a scikit-learn transformer) is fitted on the training images' descriptors and maps any
+image to its two histograms. :func:`split_views` (on a converted table) or :func:`fold_histograms` (on
+descriptors) is the one call a learner makes per split.
 
 Hand-written, as no library provides them: the Leung–Malik bank (Leung & Malik, IJCV 2001; the equations of
 Varma & Zisserman's ``makeLMfilters.m``) and dense SIFT (OpenCV's descriptor, computed vlfeat-dsift style for the
@@ -33,7 +34,6 @@ from threadpoolctl import threadpool_limits
 
 from afford_data.provenance import write_atomic
 
-LAB_BINS = (12, 6, 6)
 N_TEXTONS = 256
 N_SIFT_WORDS = 512
 LM_SUPPORT = 49
@@ -156,16 +156,7 @@ def strided_responses(gray: np.ndarray, stride: int, bank: np.ndarray = LM_BANK)
     return responses
 
 
-# --- colour and SIFT ---------------------------------------------------------------------------------------
-
-
-def lab_histogram(rgb: np.ndarray, bins: tuple[int, int, int] = LAB_BINS) -> np.ndarray:
-    """The L1-normalised LAB colour histogram of the whole image (``rgb`` (H, W, 3) uint8), L-major
-    (index = (l·6 + a)·6 + b): OpenCV's 8-bit Lab (L·255/100, a + 128, b + 128), each channel in equal bins of
-    [0, 256), so L over [0, 100] and a, b over [−128, 127]."""
-    lab = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2LAB)
-    hist = cv2.calcHist([lab], [0, 1, 2], None, list(bins), [0, 256, 0, 256, 0, 256]).astype(np.float64).ravel()
-    return hist / hist.sum()
+# --- SIFT ---------------------------------------------------------------------------------------
 
 
 SIFT_BIN_FACTOR = 1.5
@@ -320,15 +311,6 @@ def decode_png(data: bytes) -> np.ndarray:
     if pixels is None:
         raise ValueError("not a PNG or JPEG image")
     return cv2.cvtColor(pixels, cv2.COLOR_BGR2RGB)
-
-
-def encode_png(rgb: np.ndarray) -> bytes:
-    """Lossless PNG bytes of an RGB image (deterministic: OpenCV's zlib at level 3, no timestamps)."""
-    ok, data = cv2.imencode(".png", cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR),
-                            [cv2.IMWRITE_PNG_COMPRESSION, 3])
-    if not ok:
-        raise ValueError(f"PNG encoding of a {rgb.shape} image failed")
-    return data.tobytes()
 
 
 class DescriptorCache:

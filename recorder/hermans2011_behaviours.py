@@ -129,7 +129,7 @@ class Attempt:
 def physical_instance(instance: objects.Instance) -> objects.Instance:
     """The instance as the behaviours meet it: towels pressed to a thin ramp-edged slab (module docstring),
     everything else as it is."""
-    if instance.category != "towels":
+    if instance.category != "towel":
         return instance
     lower, upper = instance.bounds
     thickness = float(np.clip(PRESSED_FRACTION * upper[2], *PRESSED_LIMITS_M))

@@ -182,7 +182,7 @@ def library() -> tuple[Instance, ...]:
         for k in range(int(spec["count"])):
             kind, kind_spec = kinds[k % len(kinds)]
             seed = int(np.random.SeedSequence([LIBRARY_SEED, category_index, k]).generate_state(1)[0])
-            instances.append(_instance(f"{spec['id']}_{k + 1:02d}", category, tuple(spec["shape"]), kind,
+            instances.append(_instance(f"{category}_{k + 1:02d}", category, tuple(spec["shape"]), kind,
                                        kind_spec, np.random.default_rng(seed), seed))
     return tuple(instances)
 
@@ -193,7 +193,7 @@ def get(instance_id: str) -> Instance:
         if instance.id == instance_id:
             return instance
     raise UnknownInstance(f"unknown hermans2011 object {instance_id!r}; ids are ball_01 … "
-                          f"({', '.join(str(s['id']) for s in categories()['categories'].values())})")
+                          f"({', '.join(categories()['categories'])})")
 
 
 # --- generation -----------------------------------------------------------------------------------------

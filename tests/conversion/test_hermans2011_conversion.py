@@ -19,6 +19,7 @@ from afford_data.schemas import HERMANS2011_IMAGES
 from afford_data.tables import read_table
 from afford_data.writer import RecordingWriter
 from converters import hermans2011 as converter
+from learners import hermans2011 as learner
 from learners import hermans2011_vision as features
 from recorder import hermans2011 as recorder
 from recorder import hermans2011_behaviours as behaviours
@@ -132,6 +133,7 @@ def test_each_picture_is_one_row_with_its_png_lab_histogram_and_the_instance_lab
     for row, picture in zip(rows, recorded, strict=True):
         instance = objects.get(row["instance"])
         assert row["category"] == instance.category and row["view"] in (0, 1)
+        assert row["category"] in learner.CATEGORIES  # the names the learner's per-category results use
         assert row["image"] == f"images/hermans2011-s3/{row['instance']}_v{row['view']:02d}.png"
         assert np.array_equal(features.decode_png(row["image_png"]), picture)  # lossless
         truth = instance.attributes()

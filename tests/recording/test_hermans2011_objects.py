@@ -12,7 +12,7 @@ import trimesh
 from recorder import hermans2011_objects as objects
 from recorder.scene import Stage, StageSpec
 
-CATEGORIES = ("balls", "books", "boxes", "containers", "shoes", "towels")
+CATEGORIES = ("ball", "book", "box", "container", "shoe", "towel")
 
 
 def kind_spec(instance: objects.Instance) -> dict:
@@ -25,11 +25,11 @@ def test_six_categories_of_8_to_12_instances_with_unique_ids() -> None:
     assert all(8 <= len(group) <= 12 for group in groups.values())
     ids = [instance.id for instance in objects.library()]
     assert len(ids) == len(set(ids)) == sum(len(g) for g in groups.values())
-    assert objects.get("shoe_03").category == "shoes"
+    assert objects.get("shoe_03").category == "shoe"
     with pytest.raises(objects.UnknownInstance, match="unknown hermans2011 object 'teapot'"):
         objects.get("teapot")
     kinds = {c: {i.kind for i in g} for c, g in groups.items()}
-    assert kinds["containers"] >= {"mug", "bottle", "pitcher"}
+    assert kinds["container"] >= {"mug", "bottle", "pitcher"}
 
 
 def test_the_23_attributes_are_binary_labels_sizes_and_a_weight() -> None:
@@ -47,8 +47,8 @@ def test_the_23_attributes_are_binary_labels_sizes_and_a_weight() -> None:
 
 def test_the_paper_shape_labels_follow_the_category() -> None:
     shapes = {c: {i.shape for i in g} for c, g in objects.by_category().items()}
-    assert shapes["balls"] == {("spherical",)} and shapes["containers"] == {("cylindrical",)}
-    assert shapes["books"] == shapes["towels"] == {("2D-boxy",)} and shapes["boxes"] == {("3D-boxy",)}
+    assert shapes["ball"] == {("spherical",)} and shapes["container"] == {("cylindrical",)}
+    assert shapes["book"] == shapes["towel"] == {("2D-boxy",)} and shapes["box"] == {("3D-boxy",)}
 
 
 def test_sizes_and_weights_lie_in_each_kinds_real_range() -> None:

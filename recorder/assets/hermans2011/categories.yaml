@@ -1,4 +1,4 @@
-# The six object categories of Hermans et al. (2011), section VI: how many instances each has, how many of
+# The six object categories of Hermans et al. (2011), section VI (each named as its instances' ids begin): how many instances each has, how many of
 # the session's images show them, the paper's shape labels, and the kinds of object within each, with the
 # real ranges an instance is drawn from (metres, kilograms). The paper gives 8 to 12 instances and 55 to 67
 # images per category and 375 images in all; the split below is assumed within those bounds.
@@ -21,8 +21,7 @@ colours:
   gray: [0.48, 0.48, 0.50]
 
 categories:
-  balls:
-    id: ball
+  ball:
     count: 10
     images: 62
     shape: [spherical]
@@ -58,8 +57,7 @@ categories:
         materials: {shell: rubber}
         colours: [[red], [blue], [green], [purple], [yellow]]
         source: "assumed (inflated vinyl/rubber play balls of 5-10 inch)"
-  books:
-    id: book
+  book:
     count: 10
     images: 60
     shape: [2D-boxy]  # lying flat
@@ -84,8 +82,7 @@ categories:
         materials: {cover: paper, pages: paper}
         colours: [[red], [blue], [green], [black], [purple], [gray]]
         source: "common hardcover trim sizes (Royal 156x234 mm to Crown quarto 189x246 mm, coffee-table to ~230x305 mm); density assumed"
-  boxes:
-    id: box
+  box:
     count: 10
     images: 63
     shape: [3D-boxy]
@@ -118,8 +115,7 @@ categories:
         materials: {walls: plastic}
         colours: [[blue], [red], [green], [white], [gray]]
         source: "assumed (polypropylene storage boxes)"
-  containers:
-    id: container
+  container:
     count: 12
     images: 67
     shape: [cylindrical]
@@ -157,8 +153,7 @@ categories:
         alternatives: {body: [plastic, ceramic, metal]}  # body and handle share the drawn material
         colours: [[white], [blue], [green], [orange], [gray], [red]]
         source: "assumed (1-2 L jugs: plastic 250 g, stoneware or steel up to 1.2 kg)"
-  shoes:
-    id: shoe
+  shoe:
     count: 9
     images: 65
     shape: [3D-boxy]  # assumed: the paper's four shape labels have none closer
@@ -193,8 +188,7 @@ categories:
         materials: {sole: rubber, heel: rubber, upper: cloth}
         colours: [[gray], [purple], [blue], [red], [orange]]
         source: "assumed (closed house slippers)"
-  towels:
-    id: towel
+  towel:
     count: 8
     images: 58
     shape: [2D-boxy]

@@ -89,8 +89,11 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
               executor: str = "local", address: str | None = None) -> Path:
     """Record → convert → publish → learn from nothing, under ``out``; returns the report's path.
 
-    A protocol with an online experiment (mar2015's, paper §III-C) ends the report with it
-    (``afford_data.closed_loop``), its recordings under ``out/online``.
+    A protocol whose table comes from several sessions declares them in its recorder
+    (``REPRODUCTION_SESSIONS``: name → options; hermans2011's viewing and behaviour sessions), each recorded under
+    ``out/recordings/<protocol>-<name>`` and all converted together. A protocol with an online experiment
+    (mar2015's, paper §III-C) ends the report with it (``afford_data.closed_loop``), its recordings under
+    ``out/online``.
     """
     from afford_data import closed_loop
 
@@ -98,16 +101,19 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
     recorder = registry.module(protocol, "recorder")
     converter = registry.module(protocol, "converters")
     _splitting_learner(protocol)  # before the recording, not after it
-    options = getattr(recorder, "QUICK_REPRODUCTION", {}) if quick else {}
-    flags = (" --quick" if quick else "") + "".join(f" --{key.replace('_', '-')} {value}"
-                                                    for key, value in options.items())
-    session = recorder.record_session(out / "recordings" / protocol, seed=seed, workers=workers,
-                                      executor=executor, address=address, quick=quick, **options)
+    quick_options = getattr(recorder, "QUICK_REPRODUCTION", {}) if quick else {}
+    sessions, commands = [], []
+    for name, session_options in getattr(recorder, "REPRODUCTION_SESSIONS", {"": {}}).items():
+        options = {**quick_options, **session_options}
+        session = recorder.record_session(out / "recordings" / "-".join(filter(None, (protocol, name))), seed=seed,
+                                          workers=workers, executor=executor, address=address, quick=quick,
+                                          **options)
+        sessions.append(session)
+        commands.append(f"afford record {protocol} --out {session} --seed {seed}{_flags(quick, options)}")
     table_path = out / f"{protocol}.parquet"
-    converter.convert([session], table_path, workers=workers, executor=executor, address=address)
-    commands = [
-        f"afford record {protocol} --out {session} --seed {seed}{flags}",
-        f"afford convert {session} --protocol {protocol} --out {table_path}",
+    converter.convert(sessions, table_path, workers=workers, executor=executor, address=address)
+    commands += [
+        f"afford convert {' '.join(map(str, sessions))} --protocol {protocol} --out {table_path}",
         f"afford publish {table_path} --protocol {protocol} --version v1 --datasets {out / 'datasets'}",
     ]
     dataset = publish(table_path, protocol, "v1", datasets_root=out / "datasets", commands=commands)
@@ -115,10 +121,19 @@ def reproduce(protocol: str, out: Path, *, quick: bool = False, seed: int = 0, w
     learn(protocol, report, dataset=dataset, quick=quick, seed=seed)
     if closed_loop.has_online_experiment(protocol):
         online = closed_loop.run_online_experiment(protocol, dataset, out / "online", seed=seed, quick=quick,
-                                                   rig=_read_session(session)["config"], workers=workers,
+                                                   rig=_read_session(sessions[0])["config"], workers=workers,
                                                    executor=executor, address=address)
         closed_loop.add_to_report(protocol, report, online)
     return report / "results.md"
+
+
+def _flags(quick: bool, options: dict[str, Any]) -> str:
+    """The command-line flags of ``afford record`` that give ``options`` (``True``: the bare flag)."""
+    flags = [" --quick"] if quick else []
+    for key, value in options.items():
+        flag = f" --{key.replace('_', '-')}"
+        flags.append(flag if value is True else f"{flag} {value}")
+    return "".join(flags)
 
 
 def format_metrics(results: dict[str, Any]) -> str:

@@ -46,47 +46,62 @@ class Regeneration:
     differences: list[Difference]
 
 
-def record_arguments(dataset: Path) -> list[str]:
-    """The arguments of the ``afford record`` command that ``dataset``'s data card lists."""
+def record_arguments(dataset: Path) -> list[list[str]]:
+    """The arguments of each ``afford record`` command that ``dataset``'s data card lists (several where its
+    table joins sessions: hermans2011's pictures and behaviour attempts)."""
     from afford_data import datasets
 
-    line = next((c for c in datasets.card_commands(dataset) if c.startswith("afford record ")), None)
-    if line is None:
+    lines = [c for c in datasets.card_commands(dataset) if c.startswith("afford record ")]
+    if not lines:
         raise InputError(f"{dataset}: its data card lists no `afford record` command to regenerate from")
-    return shlex.split(line)[1:]
+    return [shlex.split(line)[1:] for line in lines]
 
 
 def regenerate_first_trial(dataset: Path, work: Path | None = None) -> Regeneration:
-    """Record trial 0 of ``dataset``'s session with its card's record command (its protocol, seed and options;
-    not its output folder), convert it with the protocol's converter, and compare the row with the published
-    one."""
+    """Record the first trials of ``dataset``'s sessions with its card's record commands (their protocol, seed
+    and options; not their output folders), convert them with the protocol's converter, and compare the rows of
+    trial 0 (one, or one per picture) with the published ones.
+
+    A session records its first trial, or as many as its recorder's ``regeneration_trials(options)`` says trial
+    0 of the table needs (hermans2011's behaviour session: the first instance's 21 attempts)."""
     from afford_data import cli, tables
     from recorder.session import first_trials, session_id
 
-    record = record_arguments(dataset)
-    args = cli.build_parser(record).parse_args(record)
     published = tables.read_table(Path(dataset) / "features.parquet")
-    session = session_id(args.protocol, args.seed)
-    matches = [i for i, (s, t) in enumerate(zip(published.column("session"), published.column("trial_index"),
-                                                strict=True)) if s == session and int(t) == 0]
-    if not matches:
-        raise InputError(f"{dataset}: no published row of session {session} trial 0 to compare with")
-    recorder = registry.module(args.protocol, "recorder")
-    converter = registry.module(args.protocol, "converters")
-    options = {dest: getattr(args, dest) for dest in args.protocol_options}
+    folders, session = [], None
     with tempfile.TemporaryDirectory(dir=work) as scratch:
-        with first_trials(1):
-            folder = recorder.record_session(Path(scratch) / "session", seed=args.seed, quick=args.quick, **options)
-        converter.convert([folder], Path(scratch) / "trial.parquet")
+        for index, record in enumerate(record_arguments(dataset)):
+            args = cli.build_parser(record).parse_args(record)
+            session = session or session_id(args.protocol, args.seed)
+            recorder = registry.module(args.protocol, "recorder")
+            options = {dest: getattr(args, dest) for dest in args.protocol_options}
+            trials = getattr(recorder, "regeneration_trials", lambda _: 1)(options)
+            with first_trials(trials):
+                folders.append(recorder.record_session(Path(scratch) / f"session-{index}", seed=args.seed,
+                                                       quick=args.quick, **options))
+        registry.module(args.protocol, "converters").convert(folders, Path(scratch) / "trial.parquet")
         regenerated = tables.read_table(Path(scratch) / "trial.parquet")
-    if len(regenerated) != 1:
-        raise InputError(f"{dataset}: regenerating trial 0 gave {len(regenerated)} rows, not one")
+    expected = _first_trial_rows(published, session)
+    if not expected:
+        raise InputError(f"{dataset}: no published row of session {session} trial 0 to compare with")
+    got = _first_trial_rows(regenerated, session)
+    if sorted(got) != sorted(expected):
+        raise InputError(f"{dataset}: regenerating trial 0 gave the rows {sorted(got)}, not {sorted(expected)}")
     columns = [*published.factors, *published.labels,
                *(name for names in published.views.values() for name in names)]
-    row = matches[0]
-    differences = [Difference(name, published.column(name)[row], regenerated.column(name)[0])
-                   for name in columns if not same_value(published.column(name)[row], regenerated.column(name)[0])]
-    return Regeneration(str(published.sample_ids[row]), len(columns), differences)
+    prefix = len(expected) > 1
+    differences = [Difference(f"{sample_id} {name}" if prefix else name, published.column(name)[row],
+                              regenerated.column(name)[got[sample_id]])
+                   for sample_id, row in expected.items() for name in columns
+                   if not same_value(published.column(name)[row], regenerated.column(name)[got[sample_id]])]
+    return Regeneration(next(iter(expected)), len(columns) * len(expected), differences)
+
+
+def _first_trial_rows(table: Any, session: str | None) -> dict[str, int]:
+    """``{sample_id: row}`` of the rows of trial 0 of ``session`` in ``table``, in table order."""
+    return {str(sample_id): row for row, (sample_id, s, t) in enumerate(zip(
+        table.sample_ids, table.column("session"), table.column("trial_index"), strict=True))
+        if s == session and int(t) == 0}
 
 
 def same_value(published: Any, regenerated: Any) -> bool:

@@ -82,6 +82,9 @@ from recorder.variability import (
 PROTOCOL = "hermans2011"
 QUICK_REPRODUCTION: dict[str, Any] = {}
 """Options a ``--quick`` reproduction needs beyond ``--quick`` (none)."""
+REPRODUCTION_SESSIONS: dict[str, dict[str, Any]] = {"views": {}, "behaviours": {"behaviours": True}}
+"""The sessions ``afford reproduce`` records and converts together: the pictures, and the behaviour attempts that
+label them."""
 FRAMES = {"camera": "camera_color_optical", "base": "base_link", "world": "world"}
 STATE_RATE = 30
 TIMESTEP = 1.0 / 60.0
@@ -303,6 +306,13 @@ def record_session(out: Path, *, seed: int = 0, workers: int = 1, executor: str 
     """Record (or resume) a hermans2011 session into ``out``; returns the session directory."""
     return record_protocol_session(out, PROTOCOL, make_config, seed=seed, workers=workers, executor=executor,
                                    address=address, quick=quick, options=options)
+
+
+def regeneration_trials(options: dict[str, Any]) -> int:
+    """How many first trials of a session with ``options`` regenerating trial 0 of a table needs: a viewing
+    session's first (the first instance's pictures), a behaviour session's first instance's attempts (its
+    affordances)."""
+    return len(BEHAVIOURS) * len(APPROACHES_DEG) if options.get("behaviours") else 1
 
 
 def nominal_rates(config: dict[str, Any]) -> dict[str, float]:

@@ -1,6 +1,7 @@
 """`afford reproduce` end to end through the command line: record, convert, publish and learn from nothing.
 
-One quick ridge2009 run (8 trials); the quick mar2015 run with its online experiment is marked slow.
+One quick ridge2009 run (8 trials) and one ridge2013 run; the quick mar2015 run with its online experiment and the
+quick hermans2011 run (its viewing and behaviour sessions) are marked slow.
 """
 
 from __future__ import annotations
@@ -84,7 +85,7 @@ def assert_regenerates_and_drift_fails(dataset: Path, drifted: Path, *, column: 
     one published value of trial 0 changed (as a rig that drifted since would give) fails, naming it."""
     result = afford("doctor", str(dataset), "--regenerate")
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
-    assert re.search(r"^ok +regenerates: \S+/00000 recorded and converted again: all \d+ columns agree",
+    assert re.search(r"^ok +regenerates: \S+/00000(/\d+)? recorded and converted again: all \d+ columns agree",
                      result.stdout, flags=re.MULTILINE), result.stdout
     shutil.copytree(dataset, drifted)
     table = pq.read_table(drifted / "features.parquet")
@@ -95,7 +96,7 @@ def assert_regenerates_and_drift_fails(dataset: Path, drifted: Path, *, column: 
                                     pa.array(values, table.schema.field(column).type)), drifted / "features.parquet")
     result = afford("doctor", str(drifted), "--regenerate")
     assert result.returncode == 1
-    assert re.search(rf"^FAIL +regenerates: \S+/00000 differs .*: {column}: published ", result.stdout,
+    assert re.search(rf"^FAIL +regenerates: \S+/00000(/\d+)? differs .*[: ]{column}: published ", result.stdout,
                      flags=re.MULTILINE), result.stdout
 
 
@@ -133,3 +134,20 @@ def test_printed_metrics_mark_online_ones_and_print_counts_as_integers() -> None
     assert accuracy.split() == ["prediction_accuracy", "0.7500", "±", "0.2500", "paper", "0.819"]
     assert k_best.split() == ["k_best", "5", "paper", "3"]
     assert online.split()[:2] == ["goal_accuracy", "(online)"]
+
+
+@pytest.mark.slow
+def test_reproduce_hermans2011_quick_records_both_sessions_and_regenerates_every_picture_of_trial_0(
+        tmp_path: Path) -> None:
+    out = tmp_path / "hermans2011"
+    results = reproduce("hermans2011", out)
+    assert results["protocol"] == "hermans2011"
+    assert_metrics(results, {"attribute_total", "dp_total", "ca_full_total", "ca_chain_total"})
+    dataset = out / "datasets" / "hermans2011" / "v1"
+    assert_published(dataset, "train-sizes")
+    card = (dataset / "README.md").read_text()
+    assert "--quick --behaviours" in card and f"afford convert {out / 'recordings' / 'hermans2011-views'} " in card
+    pq_table = pq.read_table(dataset / "features.parquet", columns=["pushable", "traversable", "category"])
+    assert set(pq_table.column("category").to_pylist()) == {"ball", "book", "box", "container", "shoe", "towel"}
+    assert pq_table.column("traversable").null_count == 0  # labelled by the behaviour session
+    assert_regenerates_and_drift_fails(dataset, tmp_path / "drifted", column="height_cm")

@@ -26,7 +26,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from types import FrameType, TracebackType
 from typing import Any, Literal
@@ -180,6 +180,19 @@ class Executor:
         """Yield one Outcome per item of ``items``, in completion order. ``fn`` must be picklable
         (a module-level function) for executors that leave the process."""
         raise NotImplementedError
+
+    def map_in_order(self, fn: Callable[[Any], Any], items: Sequence[Any], description: str, unit: str,
+                     failed: Callable[[int], str]) -> list[Any]:
+        """``fn`` of every item, in item order, with a progress bar; RuntimeError ``"{failed(index)} failed:
+        {error}"`` at the first item that failed."""
+        from afford_data.progress import tracked
+
+        values: list[Any] = [None] * len(items)
+        for outcome in tracked(self.imap_unordered(fn, items), description, unit=unit, total=len(items)):
+            if not outcome.ok:
+                raise RuntimeError(f"{failed(outcome.index)} failed: {outcome.error}")
+            values[outcome.index] = outcome.value
+        return values
 
 
 class InProcessExecutor(Executor):

@@ -73,7 +73,6 @@ from sklearn.neighbors import KNeighborsClassifier, KNeighborsRegressor
 from sklearn.svm import SVC, SVR
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
-from afford_data.progress import tracked
 from learners import baselines
 from learners.grid_search import edge_parameters, edge_summary, ovr_fit_predict
 from learners.inputs import load_table_and_splits
@@ -556,7 +555,8 @@ def learn(out: Path, *, dataset: Path | None = None, table: Path | None = None, 
         with make_executor("local", workers=workers, native_threads=1) as executor:
             if inputs["cache"] is not None:
                 _extract_all(executor, feature_table, inputs["cache"])
-            records = _run_all(executor, tasks)
+            records = executor.map_in_order(_run_fold, tasks, "learn hermans2011", "fold",
+                                            lambda i: f"{PROTOCOL} fold {tasks[i]['name']}")
     finally:
         _LOADED.clear()
     curve_records = [r for r, task in zip(records, tasks, strict=True) if task["kind"] == "curve"]
@@ -639,28 +639,14 @@ def _vocabulary_provenance(stored: bool) -> dict[str, Any] | None:
 def _extract_all(executor: Any, feature_table: Any, cache: str) -> None:
     """Every picture's descriptors into the on-disk ``cache``, once, shared by the executor's workers."""
     tasks = [{"cache": cache, "image": image} for image in feature_table.table.column("image_png").to_pylist()]
-    for outcome in tracked(executor.imap_unordered(_extract_one, tasks), "learn hermans2011 descriptors",
-                           unit="image", total=len(tasks)):
-        if not outcome.ok:
-            raise RuntimeError(f"{PROTOCOL} descriptors of {feature_table.sample_ids[outcome.index]} failed: "
-                               f"{outcome.error}")
+    executor.map_in_order(_extract_one, tasks, "learn hermans2011 descriptors", "image",
+                          lambda i: f"{PROTOCOL} descriptors of {feature_table.sample_ids[i]}")
 
 
 def _extract_one(task: dict[str, Any]) -> None:
     from learners.hermans2011_vision import DescriptorCache
 
     DescriptorCache(Path(task["cache"])).get(task["image"])
-
-
-def _run_all(executor: Any, tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """:func:`_run_fold` of every task, in task order."""
-    records: list[dict[str, Any] | None] = [None] * len(tasks)
-    for outcome in tracked(executor.imap_unordered(_run_fold, tasks), "learn hermans2011", unit="fold",
-                           total=len(tasks)):
-        if not outcome.ok:
-            raise RuntimeError(f"{PROTOCOL} fold {tasks[outcome.index]['name']} failed: {outcome.error}")
-        records[outcome.index] = outcome.value
-    return [record for record in records if record is not None]
 
 
 def _run_fold(task: dict[str, Any]) -> dict[str, Any]:

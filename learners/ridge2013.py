@@ -25,7 +25,6 @@ from sklearn.model_selection import GridSearchCV, StratifiedKFold
 from sklearn.preprocessing import MinMaxScaler
 from sklearn.svm import SVC
 
-from afford_data.progress import tracked
 from afford_data.splits import Split
 from learners import baselines
 from learners.grid_search import edge_parameters, edge_summary
@@ -286,15 +285,9 @@ def evaluate(tasks: Sequence[dict[str, Any]], *, workers: int = 1) -> list[dict[
     each), in task order."""
     from afford_data.executors import make_executor
 
-    runs: list[dict[str, Any] | None] = [None] * len(tasks)
     with make_executor("local", workers=workers, native_threads=1) as executor:
-        for outcome in tracked(executor.imap_unordered(run_fold, tasks), "learn ridge2013", unit="run",
-                               total=len(tasks)):
-            if not outcome.ok:
-                raise RuntimeError(f"ridge2013 run {tasks[outcome.index]['fold']} "
-                                   f"({tasks[outcome.index]['feature_set']}) failed: {outcome.error}")
-            runs[outcome.index] = outcome.value
-    return [run for run in runs if run is not None]
+        return executor.map_in_order(run_fold, tasks, "learn ridge2013", "run",
+                                     lambda i: f"ridge2013 run {tasks[i]['fold']} ({tasks[i]['feature_set']})")
 
 
 def _metric(values: list[float], paper: float | None) -> dict[str, Any]:

@@ -1,7 +1,8 @@
-# The six object categories of Hermans et al. (2011), section VI (each named as its instances' ids begin): how many instances each has, how many of
-# the session's images show them, the paper's shape labels, and the kinds of object within each, with the
-# real ranges an instance is drawn from (metres, kilograms). The paper gives 8 to 12 instances and 55 to 67
-# images per category and 375 images in all; the split below is assumed within those bounds.
+# The six object categories of Hermans et al. (2011), section VI (each named as its instances' ids begin): how
+# many instances each has, how many of the session's images show them, the paper's shape labels, and the kinds
+# of object within each, with the real ranges an instance is drawn from (metres, kilograms). The paper gives 8
+# to 12 instances and 55 to 67 images per category and 375 images in all; the split below is assumed within
+# those bounds.
 # Each kind: geometry (the generator in recorder/hermans2011_objects.py), its dimension ranges, the weight
 # range (the instance's mass, spread over its parts in proportion to material density x volume), the
 # material of each part, the colour sets an instance picks one of (names of `colours`), and `source` for the

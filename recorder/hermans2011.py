@@ -159,6 +159,9 @@ START_DISTANCE = 2.3
 BEHAVIOURS = ("push", "shove", "grasp", "lift", "drag", "carry", "traverse")
 """The paper's seven behaviours (section VI-A), tried physically in a behaviour session
 (:mod:`recorder.hermans2011_behaviours`)."""
+BEHAVIOUR_VARIABILITY = "hermans2011_behaviours"
+"""The behaviour attempts' variability model (``assets/variability/hermans2011_behaviours.yaml``): the viewing
+sessions' model is the protocol's own."""
 APPROACHES_DEG = (0.0, 90.0, 180.0)
 """Approach directions of every behaviour in the object's frame (0: along its +x, hitting its -x face; 90
 meets its side; 180 its other end): an affordance holds only if every one succeeds (the paper counts one that
@@ -231,7 +234,7 @@ class Config:
             raise InputError(f"--resolution must be between 16x16 and 4096x4096, got {width}x{height}")
         render_preset(self.render)
         check_image_codec(self.image_codec)
-        check_level(self.variability, PROTOCOL)
+        check_level(self.variability, BEHAVIOUR_VARIABILITY if self.behaviours else PROTOCOL)
         return self
 
 
@@ -524,6 +527,11 @@ class Pioneer:
         self._face = None if face is None else np.asarray(face, dtype=np.float64)[:2]
         self._speed = speed
         self._reverse = reverse
+
+    def squeeze_with(self, force: float) -> None:
+        """Set each paddle drive's force limit (N): what it squeezes with once it meets something."""
+        for finger in self.joints[5:]:
+            finger.set_drive_property(GRIP_STIFFNESS, GRIP_DAMPING, force)
 
     def grip(self, *, lift: float, close: float) -> None:
         """Move the lift to ``lift`` metres up and close each paddle by ``close`` metres (clipped to their

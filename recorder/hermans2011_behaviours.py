@@ -11,9 +11,11 @@ with a gripper nothing else meets an object first); ``reach`` below is how far i
 the paddles' middle is (:data:`GRASP_X`). The behaviours and their success criteria:
 
 - ``push`` (lift down, paddles open, :data:`PUSH_SPEED`): the back plate drives :data:`PUSH_TRAVEL_M` past
-  the object's centre; pushable if the object moved on at least :data:`PUSHED_M` along the drive, stayed
-  within the base's half width across it, and did not topple: its centre's height changed by less than
-  :data:`TOPPLED_FRACTION` of its height.
+  the object's centre; pushable if the object moved with the bumper (when the base stopped, the object had
+  gone at most :data:`KEPT_M` since it last touched the robot: a ball knocked away rolling is shoved, not
+  pushed), moved
+  on at least :data:`PUSHED_M` along the drive, stayed within the base's half width across it, and did not
+  topple: its centre's height changed by less than :data:`TOPPLED_FRACTION` of its height.
 - ``shove`` (push-roll: lift down, open, :data:`SHOVE_SPEED`): the base drives until the back plate is
   :data:`SHOVE_FOLLOW_M` past the object's near face, then brakes; rollable if, :data:`SHOVE_WATCH_S` later,
   the object had travelled at least :data:`ROLLED_M` since it last touched the robot, without toppling.
@@ -34,8 +36,12 @@ the paddles' middle is (:data:`GRASP_X`). The behaviours and their success crite
   :data:`TIPPED_DEG`.
 
 An instance affords a behaviour only if every approach succeeds (:func:`affordances`, the paper's rule for an
-action that succeeds only from a constrained pose). The attempts have no randomness: an attempt's outcome is a
-function of the instance, the behaviour and the approach alone (the session seed only names the trials).
+action that succeeds only from a constrained pose). Each attempt draws its own situation from the variability
+model :data:`VARIABILITY` (``assets/variability/hermans2011_behaviours.yaml``): the object's yaw as it was set
+down, the robot's lateral offset and heading on its way in, the floor's friction, the paddles' squeeze and the
+wheels' speed; at level ``none`` every draw is nominal, and an attempt's outcome is a function of the instance,
+the behaviour and the approach alone. An attempt's draw comes from its trial seed, so the same session seed
+gives the same outcomes.
 
 Towels (:func:`physical_instance`): a rigid stack of folded layers would stop the caster and the wheels like
 a brick. A folded terry towel under a 5 kg wheel load flattens to a fraction of its loose thickness, and its
@@ -70,9 +76,11 @@ from recorder.episode import Episode, Observer
 from recorder.hermans2011 import (
     BACK_PLATE_SIZE,
     BASE_SIZE,
+    BEHAVIOUR_VARIABILITY,
     BEHAVIOURS,
     FINGER_TRAVEL,
     FOV_LIMITS_DEG,
+    GRIP_FORCE,
     LIFT_SPEED,
     LIFT_TRAVEL,
     PADDLE_SIZE,
@@ -83,6 +91,7 @@ from recorder.hermans2011 import (
 )
 from recorder.scene import Stage, StageSpec
 from recorder.session import TrialTask
+from recorder.variability import TrialDraw, load_model, stream
 
 AFFORDANCES = dict(zip(BEHAVIOURS, ("pushable", "rollable", "graspable", "liftable", "dragable", "carryable",
                                     "traversable"), strict=True))
@@ -99,7 +108,7 @@ START_GAP_M = 0.3
 SETTLE_S, LIMIT_S, AFTER_S = 0.5, 15.0, 1.0
 """Settling before, the longest drive, and the wait after a behaviour's last move (s)."""
 PUSH_SPEED, SHOVE_SPEED, GRASP_SPEED, HAUL_SPEED, TRAVERSE_SPEED = 0.3, 0.6, 0.2, 0.2, 0.3
-PUSH_TRAVEL_M, PUSHED_M = 0.3, 0.15
+PUSH_TRAVEL_M, PUSHED_M, KEPT_M = 0.3, 0.15, 0.10
 SHOVE_FOLLOW_M, SHOVE_WATCH_S, ROLLED_M = 0.05, 2.0, 0.25
 GRIP_S, GRIPPED_M = 1.5, 0.02
 HOLD_S, LIFTED_M = 2.0, 0.03
@@ -109,6 +118,8 @@ TOPPLED_FRACTION, TIPPED_DEG = 0.25, 25.0
 PRESSED_FRACTION, PRESSED_LIMITS_M, EDGE_RAMP = 0.2, (0.005, 0.015), 4.0
 """A towel under a wheel: a fifth of its loose thickness, 5 to 15 mm (assumed: terry pile flattens under a
 few newtons per square centimetre), the edge a ramp four times as long as it is high."""
+VARIABILITY = BEHAVIOUR_VARIABILITY
+"""The behaviour attempts' variability model (:func:`recorder.variability.load_model`)."""
 
 
 @dataclass(frozen=True)
@@ -141,31 +152,46 @@ def physical_instance(instance: objects.Instance) -> objects.Instance:
 
 
 class Trying(Episode):
-    """One attempt of ``behaviour`` on ``instance_id`` from ``approach_deg`` on a physics-only stage."""
+    """One attempt of ``behaviour`` on ``instance_id`` from ``approach_deg`` on a physics-only stage, in the
+    situation ``draw`` (:data:`VARIABILITY`'s values; None: every one nominal) drawn at ``level``."""
 
-    def __init__(self, instance_id: str, behaviour: str, approach_deg: float) -> None:
+    def __init__(self, instance_id: str, behaviour: str, approach_deg: float, draw: TrialDraw | None = None,
+                 level: str = "none") -> None:
         if behaviour not in BEHAVIOURS:
             raise InputError(f"behaviour must be one of {', '.join(BEHAVIOURS)}, got {behaviour!r}")
         self.instance = objects.get(instance_id)
         self.physical = physical_instance(self.instance)
         self.behaviour = behaviour
         self.approach_deg = float(approach_deg)
+        self.draw: TrialDraw = {**load_model(VARIABILITY, "none").nominal(), **(draw or {})}
+        self.level = level
+        d = self.draw
         self.stage = Stage(StageSpec(timestep=TIMESTEP, table=False), render=False)
-        self.object = objects.build(self.stage.scene, self.physical, sapien.Pose([0.0, 0.0, 0.0005]), render=False)
+        _scale_friction(self.stage.floor, d["floor.friction_scale"])
+        # The object turned by its drawn yaw; the robot drives on a line turned by its heading error and
+        # offset across by its lateral error, believing it drives the nominal approach.
+        yaw = np.deg2rad(d["placement.yaw_deg"])
+        self.object_start = sapien.Pose([0.0, 0.0, 0.0005], [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+        self.object = objects.build(self.stage.scene, self.physical, self.object_start, render=False)
         self.body = self.object.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
-        heading = np.deg2rad(self.approach_deg)
+        heading = np.deg2rad(self.approach_deg + d["approach.heading_deg"])
         self.along = np.array([np.cos(heading), np.sin(heading)])
         self.across = np.array([-np.sin(heading), np.cos(heading)])
+        self.line = self.across * d["approach.lateral_m"]
+        """The drive line's point nearest the object's centre (the world origin)."""
+        self.speed_scale = d["drive.speed_scale"]
         lower, upper = self.physical.bounds
         corners = np.array([[x, y] for x in (lower[0], upper[0]) for y in (lower[1], upper[1])])
-        self.near_face = float(np.min(corners @ self.along))
+        turned = corners @ np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])
+        self.near_face = float(np.min(turned @ self.along))
         """Where the object's footprint begins along the drive (its centre at 0)."""
         self.height = float(upper[2])
         self.centre_height = self._centre_height()
         self.start_z = float(self.object.pose.p[2])
-        start = self.along * (self.near_face - START_GAP_M - PADDLE_TIPS)
+        start = self.line + self.along * (self.near_face - START_GAP_M - PADDLE_TIPS)
         self.robot = Pioneer(self.stage, float(start[0]), float(start[1]), float(heading),
                              fov_deg=FOV_LIMITS_DEG[1])
+        self.robot.squeeze_with(GRIP_FORCE * d["gripper.force_scale"])
         self._robot_bodies = {link.entity for link in self.robot.articulation.links}
         self._paddles = [link.entity for link in self.robot.gripper_links[1:]]
         self.tipped = 0.0
@@ -186,8 +212,9 @@ class Trying(Episode):
             "attributes": self.instance.attributes(), "behaviour": self.behaviour,
             "affordance": AFFORDANCES[self.behaviour], "approach_deg": self.approach_deg,
             "physics": {"timestep_s": TIMESTEP, "pressed_towel": self.physical is not self.instance},
-            "object_start": {"position": [0.0, 0.0, 0.0005], "quaternion_wxyz": [1.0, 0.0, 0.0, 0.0],
-                             "frame": "world"},
+            "object_start": {"position": _rounded(self.object_start.p),
+                             "quaternion_wxyz": _rounded(self.object_start.q), "frame": "world"},
+            "variability": {"level": self.level, "draw": self.draw},
         }
         if self.outcome is not None:
             parameters["outcome"] = {"success": self.outcome.success, "measures": self.outcome.measures}
@@ -224,7 +251,7 @@ class Trying(Episode):
                stop: Callable[[], bool] | None = None) -> bool:
         """Drive the base's centre to ``goal_along`` on the approach line (or until ``stop``); whether it
         arrived (or stopped) within :data:`LIMIT_S`."""
-        self.robot.drive_to([self.along * goal_along], speed=speed, reverse=reverse)
+        self.robot.drive_to([self.line + self.along * goal_along], speed=speed * self.speed_scale, reverse=reverse)
         for _ in range(self.stage.steps_for(LIMIT_S)):
             if self.robot.arrived or (stop is not None and stop()):
                 self.robot.drive_to([])
@@ -257,7 +284,7 @@ class Trying(Episode):
     def _posture(self) -> dict[str, float | bool]:
         pose = self.object.pose
         drop = self.centre_height - self._centre_height()
-        return {"object_along_m": self._along(), "object_across_m": float(pose.p[:2] @ self.across),
+        return {"object_along_m": self._along(), "object_across_m": float((pose.p[:2] - self.line) @ self.across),
                 "object_centre_drop_m": drop, "upright": abs(drop) < TOPPLED_FRACTION * self.height,
                 "base_along_m": self._base_along(), "base_tipped_deg": self.tipped}
 
@@ -274,6 +301,12 @@ class Trying(Episode):
                 "both_paddles_touch": touching,
                 "held": touching and between and opening >= GRIPPED_M}
 
+    def _since_contact(self) -> float:
+        """How far the object has travelled since it last touched the robot (0 if it never did)."""
+        if self.last_contact is None:
+            return 0.0
+        return float(np.linalg.norm(self.object.pose.p[:2] - self.last_contact))
+
     def _rise(self) -> float:
         return float(self.object.pose.p[2]) - self.start_z
 
@@ -281,10 +314,11 @@ class Trying(Episode):
 
     def _push(self, observer: Observer) -> dict[str, Any]:
         arrived = self._drive(PUSH_TRAVEL_M - PLATE_FRONT, PUSH_SPEED, observer)
+        ahead = self._since_contact()
         self._for(AFTER_S, observer)
         m = self._posture()
-        m["arrived"] = arrived
-        m["success"] = (m["object_along_m"] >= PUSHED_M and abs(m["object_across_m"]) < BASE_SIZE[1] / 2
+        m.update(arrived=arrived, travel_since_contact_at_stop_m=ahead, kept=ahead <= KEPT_M)
+        m["success"] = (m["kept"] and m["object_along_m"] >= PUSHED_M and abs(m["object_across_m"]) < BASE_SIZE[1] / 2
                         and m["upright"])
         return m
 
@@ -293,10 +327,8 @@ class Trying(Episode):
                     stop=lambda: self._base_along() + PLATE_FRONT >= self.near_face + SHOVE_FOLLOW_M)
         self._for(SHOVE_WATCH_S, observer)
         m = self._posture()
-        contact = self.last_contact
-        m["touched"] = contact is not None
-        m["travel_after_contact_m"] = 0.0 if contact is None else float(np.linalg.norm(self.object.pose.p[:2]
-                                                                                      - contact))
+        m["touched"] = self.last_contact is not None
+        m["travel_after_contact_m"] = self._since_contact()
         m["success"] = m["travel_after_contact_m"] >= ROLLED_M and m["upright"]
         return m
 
@@ -365,13 +397,18 @@ class _Quiet:
     def stepped(self, episode: Any) -> None: ...
 
 
-def try_behaviour(instance_id: str, behaviour: str, approach_deg: float) -> Attempt:
-    """Try ``behaviour`` on ``instance_id`` from ``approach_deg`` (physics only, nothing recorded); the
-    criteria are in the module docstring."""
-    trying = Trying(instance_id, behaviour, approach_deg)
+def try_behaviour(instance_id: str, behaviour: str, approach_deg: float, draw: TrialDraw | None = None) -> Attempt:
+    """Try ``behaviour`` on ``instance_id`` from ``approach_deg`` in the situation ``draw`` (None: nominal;
+    physics only, nothing recorded); the criteria are in the module docstring."""
+    trying = Trying(instance_id, behaviour, approach_deg, draw)
     trying.run(_Quiet())
     assert trying.outcome is not None
     return trying.outcome
+
+
+def attempt_draw(level: str, seed: int) -> TrialDraw:
+    """The situation of the attempt of trial seed ``seed`` at variability ``level``."""
+    return load_model(VARIABILITY, level).draw(stream(seed, "draw"))
 
 
 def affordances(attempts: Iterable[Attempt]) -> dict[str, dict[str, bool]]:
@@ -384,6 +421,15 @@ def affordances(attempts: Iterable[Attempt]) -> dict[str, dict[str, bool]]:
     return labels
 
 
+def _scale_friction(entity: sapien.Entity, scale: float) -> None:
+    """Scale the friction coefficients of every collision shape of the static ``entity`` (the floor)."""
+    for shape in entity.find_component_by_type(sapien.physx.PhysxRigidStaticComponent).collision_shapes:
+        material = shape.physical_material
+        shape.set_physical_material(sapien.physx.PhysxMaterial(material.static_friction * scale,
+                                                               material.dynamic_friction * scale,
+                                                               material.restitution))
+
+
 def _tilt_deg(pose: sapien.Pose) -> float:
     """How far ``pose``'s z axis leans from the vertical, in degrees."""
     up = pose.to_transformation_matrix()[2, 2]
@@ -394,7 +440,8 @@ def record_attempt(task: TrialTask, config: Config) -> dict[str, Any]:
     """Record trial ``task.index`` of a behaviour session (:meth:`Config.attempt`) to ``task.path``; returns
     its summary (the attempt's outcome and measures)."""
     instance_id, behaviour, approach = config.attempt(task.index)
-    trying = Trying(instance_id, behaviour, approach)
+    trying = Trying(instance_id, behaviour, approach, attempt_draw(config.variability, task.seed),
+                    config.variability)
     with RecordingWriter(task.path, compression=config.compression, metadata=task.metadata(),
                          queue_size=RECORDING_QUEUE_SIZE) as writer:
         log = StateLog(writer, task, trying)

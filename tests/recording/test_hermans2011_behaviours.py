@@ -83,12 +83,43 @@ def test_a_behaviour_session_records_one_attempt_a_trial_with_its_outcome(tmp_pa
     assert [e.phase for e in events] == ["trial_start", "action_start", "action_end", "trial_end"]
     assert {e.action for e in events} == {"push"}
     end = json.loads(events[-1].parameters_json)
-    tried = behaviours.try_behaviour("towel_01", "push", 0.0)
+    summary = json.loads((session / "session.json").read_text())["trials"][0]
+    draw = behaviours.attempt_draw("paper", summary["seed"])
+    assert end["variability"] == {"level": "paper", "draw": draw}
+    assert draw != behaviours.attempt_draw("none", summary["seed"])
+    tried = behaviours.try_behaviour("towel_01", "push", 0.0, draw)
     assert end["instance"] == "towel_01" and end["affordance"] == "pushable"
     assert end["outcome"] == {"success": tried.success, "measures": tried.measures}
     assert "outcome" not in json.loads(events[0].parameters_json)
-    summary = json.loads((session / "session.json").read_text())["trials"][0]
     assert summary["success"] == tried.success and summary["behaviour"] == "push"
+
+
+def test_a_pushed_ball_rolls_away_from_the_bumper_so_it_is_not_pushable() -> None:
+    pushed = behaviours.try_behaviour("ball_01", "push", 0.0)
+    assert not pushed.success and not pushed.measures["kept"]
+    assert pushed.measures["travel_since_contact_at_stop_m"] > behaviours.KEPT_M
+    assert pushed.measures["object_along_m"] >= behaviours.PUSHED_M  # it moved, but not with the robot
+
+
+def test_an_attempt_happens_in_its_drawn_situation() -> None:
+    nominal = behaviours.attempt_draw("none", 7)
+    assert behaviours.try_behaviour(HEAVY_BOX, "push", 0.0, nominal) == behaviours.try_behaviour(HEAVY_BOX, "push", 0.0)
+    aside = {**nominal, "approach.lateral_m": 0.04, "placement.yaw_deg": 20.0}
+    pushed = behaviours.try_behaviour(HEAVY_BOX, "push", 0.0, aside)
+    assert pushed.measures["object_across_m"] != behaviours.try_behaviour(HEAVY_BOX, "push", 0.0).measures[
+        "object_across_m"]
+    slippery, sticky = (behaviours.try_behaviour(HEAVY_BOX, "shove", 0.0, {**nominal, "floor.friction_scale": f})
+                        for f in (0.6, 1.6))
+    assert slippery.measures["travel_after_contact_m"] > sticky.measures["travel_after_contact_m"]
+
+
+def test_a_behaviour_session_varies_only_the_behaviour_model_groups() -> None:
+    hermans2011.make_config(instances="box_01", behaviours=True, variability="paper:floor,gripper")
+    with pytest.raises(InputError, match="no group 'light'"):
+        hermans2011.make_config(instances="box_01", behaviours=True, variability="paper:light")
+    draw = behaviours.attempt_draw("paper:floor", 5)
+    assert draw["approach.lateral_m"] == 0.0 and draw["floor.friction_scale"] == behaviours.attempt_draw("paper", 5)[
+        "floor.friction_scale"] != 1.0
 
 
 def test_an_unknown_behaviour_is_an_input_error() -> None:

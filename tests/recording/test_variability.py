@@ -17,7 +17,9 @@ from recorder import mar2015, objects, ridge2009, variability
 from recorder.scene import placement
 from recorder.session import trial_seed
 
-PROTOCOLS = ("ridge2009", "mar2015", "ridge2013")
+PROTOCOLS = ("ridge2009", "mar2015", "ridge2013", "hermans2011", "hermans2011_behaviours")
+PHYSICS_ONLY = {"hermans2011_behaviours"}
+"""Models without sensors (hermans2011's behaviour attempts record no images)."""
 
 
 @pytest.mark.parametrize("protocol", PROTOCOLS)
@@ -26,7 +28,7 @@ def test_the_model_loads_for_every_protocol_and_level(protocol: str, level: str)
     model = variability.load_model(protocol, level)
     assert model.protocol == protocol and model.level == level and model.values
     assert json.loads(json.dumps(model.draw(np.random.default_rng(0)))) == model.draw(np.random.default_rng(0))
-    assert bool(model.sensing) == (level == "paper")
+    assert bool(model.sensing) == (level == "paper" and protocol not in PHYSICS_ONLY)
 
 
 @pytest.mark.parametrize("protocol", PROTOCOLS)
@@ -81,7 +83,7 @@ def test_none_draws_the_nominal_values_and_consumes_nothing(protocol: str) -> No
     draw = model.draw(rng)
     assert draw == {v.name: v.nominal for v in model.values if v.per != "action"}
     assert all(value == (1.0 if name.endswith(("_scale", "_gain")) else 0.0) for name, value in draw.items())
-    assert all(value == 0.0 for value in model.draw_action(rng).values())
+    assert model.draw_action(rng) == {v.name: v.nominal for v in model.values if v.per == "action"}
     assert rng.random() == np.random.default_rng(5).random()
 
 

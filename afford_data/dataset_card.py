@@ -47,7 +47,7 @@ CITATIONS: dict[str, str] = {
 }
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's: 40× faster on a 23-config card
 _HF_DTYPES = {pa.string(): "string", pa.large_string(): "large_string", pa.bool_(): "bool",
-              pa.binary(): "binary", pa.large_binary(): "large_binary",  # e.g. hermans2011's image_png
+              pa.binary(): "binary", pa.large_binary(): "large_binary",  # e.g. hermans2011's image_jpeg
               pa.float32(): "float32", pa.float64(): "float64", **{t: str(t) for t in (
                   pa.int8(), pa.int16(), pa.int32(), pa.int64(), pa.uint8(), pa.uint16(), pa.uint32(),
                   pa.uint64())}}

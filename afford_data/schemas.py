@@ -197,7 +197,7 @@ HERMANS2011 = TableSchema(
            **{f"{view}_{i:03d}": "1" for view, (size, _) in _HERMANS2011_VIEWS.items() for i in range(size)}},
     descriptions={
         "category": "object category: ball, book, box, container, shoe or towel",
-        "instance": "object instance id (8–12 per category)", "image": "the image file, relative to the dataset",
+        "instance": "object instance id (8–12 per category)", "image": "the picture's name (its identifier)",
         **_HERMANS2011_BINARY, **{name: text for name, (text, _) in _HERMANS2011_CONTINUOUS.items()},
         **{name: f"affordance: the {behaviour} behaviour succeeded from every approach tried"
            for name, behaviour in _HERMANS2011_AFFORDANCES.items()},
@@ -208,15 +208,16 @@ HERMANS2011 = TableSchema(
 
 HERMANS2011_IMAGES = TableSchema(
     protocol="hermans2011",
-    factors={**HERMANS2011.factors, "view": pa.int32(), "image_png": pa.binary()},
+    factors={**HERMANS2011.factors, "view": pa.int32(), "image_jpeg": pa.binary()},
     labels=HERMANS2011.labels,
     views={"colour": HERMANS2011.views["colour"]},
     units={name: unit for name, unit in HERMANS2011.units.items() if not name.startswith(("texton_", "sift_"))},
     descriptions={
         **{name: text for name, text in HERMANS2011.descriptions.items() if not name.startswith(("texton_", "sift_"))},
-        "image": "the image file a published dataset holds, relative to it (images/<session>/<instance>_v<view>.png)",
+        "image": "the picture's name (images/<session>/<instance>_v<view>.jpg); the picture itself is image_jpeg",
         "view": "the view of the instance (0 first) in its trial",
-        "image_png": "the picture, lossless PNG: the texton and SIFT vocabularies are learned from it per split",
+        "image_jpeg": "the picture, JPEG quality 90 (baseline, 4:2:0): the colour view is its decoding's histogram, "
+                      "and the texton and SIFT vocabularies are learned from it per split",
     },
 )
 """What ``afford convert --protocol hermans2011`` writes: the pictures, the LAB histogram and the labels, without

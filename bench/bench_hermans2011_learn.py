@@ -1,8 +1,8 @@
 """The full hermans2011 experiment (``learners.hermans2011.learn``, every published fold) on 2 workers against 1.
 
 A synthetic images table as the converter writes it (``HERMANS2011_IMAGES``): six categories, each its own outline
-and surface texture on a noisy floor, PNG-encoded, with its LAB histogram and labels. Each run starts from an
-empty descriptor cache, so it extracts every picture's descriptors once and fits each fold's texton and SIFT
+and surface texture on a noisy floor, JPEG-encoded, with its decoding's LAB histogram and labels. Each run starts
+from an empty descriptor cache, so it extracts every picture's descriptors once and fits each fold's texton and SIFT
 vocabularies on that fold's training images, as a run on a recording does. The two runs' ``results.json`` must
 be the same bytes. Prints the speed-up beside the load average (the machine may be shared) and the cost per fold,
 writes bench/results/hermans2011_learn.json; exits 1 when 2 workers are not at least 1.7× faster.
@@ -31,7 +31,7 @@ import sklearn
 import afford_data.provenance
 from afford_data.schemas import HERMANS2011_IMAGES
 from afford_data.tables import write_table
-from converters.hermans2011 import encode_png, lab_histogram
+from converters.hermans2011 import decode_jpeg, encode_jpeg, lab_histogram
 from learners import hermans2011
 
 RESULTS = Path(__file__).resolve().parent / "results" / "hermans2011_learn.json"
@@ -89,9 +89,9 @@ def images_table(per_category: int, height: int, width: int, seed: int = 0) -> p
                 n = len(rows)
                 rows.append({"sample_id": f"bench/{n:05d}", "protocol": "hermans2011", "session": "bench",
                              "trial_index": n, "category": category, "instance": f"{category}_{i:02d}",
-                             "image": f"images/{category}_{i:02d}_v{view}.png", "view": view,
-                             "image_png": encode_png(pixels), **labels,
-                             **dict(zip(HERMANS2011_IMAGES.view_columns("colour"), lab_histogram(pixels),
+                             "image": f"images/{category}_{i:02d}_v{view}.jpg", "view": view,
+                             "image_jpeg": (jpeg := encode_jpeg(pixels)), **labels,
+                             **dict(zip(HERMANS2011_IMAGES.view_columns("colour"), lab_histogram(decode_jpeg(jpeg)),
                                         strict=True))})
     return pa.Table.from_pylist(rows)
 

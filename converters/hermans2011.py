@@ -3,10 +3,23 @@ instance's behaviour attempts found (paper §IV-A, VI-A).
 
 A trial is one object instance photographed from several viewpoints (``recorder.hermans2011``); the picture
 of view ``k`` is the first ``/camera/color/image_raw`` at or after the trial's ``k``-th ``pre_capture`` event.
-A row holds the picture itself (lossless PNG, ``image_png``), its LAB colour histogram (the ``colour`` view),
+A row holds the picture itself (JPEG quality 90, ``image_jpeg``), its LAB colour histogram (the ``colour`` view),
 the instance's category, its 23 attributes from the trial's parameters, and its seven affordances, in
 :data:`afford_data.schemas.HERMANS2011_IMAGES`. The texton and dense-SIFT histograms are not computed here: their
 vocabularies are learned on each split's training images, by the learner (:mod:`learners.hermans2011_vision`).
+
+Why JPEG quality 90, not lossless PNG: the pictures are the published dataset, and the camera model's sensor
+noise (``recorder/assets/variability/hermans2011.yaml``: 8000 e⁻ full well, 12 e⁻ read noise) leaves PNG little
+to compress. Measured on a 768 × 480 recording (six pictures of three instances, seed 3): PNG 497 kB a picture,
+JPEG q90 21 kB (23× less; 375 pictures 186 MB against 8 MB). The codec's error is of the order of the sensor's
+noise: 1.9 RMS per RGB channel in 8-bit units (PSNR 42.7 dB; 1.1 in grey) against a sensor-noise std of 1.5 on
+the same pictures (2.7 at level 32, 1.4 at 192); higher qualities hardly lower it (q97: 1.8 at 72 kB; the
+RGB–YCbCr round trip alone costs 0.8). The LAB histogram, though, moves with any lossy codec: most pixels are
+near-neutral, their a and b on the bins' edge at 128, so q90 moves it by L1 0.16–0.96 (one more draw of the
+sensor noise: 0.14–0.22). Hence every feature the table holds is computed from the stored picture (the LAB
+histogram from the decoded JPEG, the learner's texton and SIFT words from the same bytes), so features
+recomputed from the published pictures are the table's own. The encoding is deterministic (same frame, same
+bytes: libjpeg's baseline coder, 4:2:0 chroma).
 
 The seven affordances are not in a viewing session: the robot finds them by trying, in a behaviour session
 (``afford record hermans2011 --behaviours``, one attempt a trial). So the table is converted from both::
@@ -52,7 +65,7 @@ from afford_data.schemas import HERMANS2011, HERMANS2011_IMAGES
 from converters import pipeline
 
 PROTOCOL = "hermans2011"
-VERSION = "2"
+VERSION = "3"
 TRIAL = "/afford/trial"
 IMAGE = "/camera/color/image_raw"
 TOPICS = {TRIAL: ("afford_msgs/msg/TrialEvent",),
@@ -69,6 +82,7 @@ ATTRIBUTE_LABELS = tuple(name for name in HERMANS2011.labels if name not in AFFO
 CONTINUOUS_ATTRIBUTES = ("height_cm", "width_cm", "weight_kg")
 COLOUR_COLUMNS = HERMANS2011_IMAGES.view_columns("colour")
 LAB_BINS = (12, 6, 6)
+JPEG_QUALITY = 90
 
 
 def convert(inputs: list[Path], out: Path, *, topic_map: Path | None = None, workers: int = 1,
@@ -236,13 +250,19 @@ def lab_histogram(rgb: np.ndarray, bins: tuple[int, int, int] = LAB_BINS) -> np.
     return hist / hist.sum()
 
 
-def encode_png(rgb: np.ndarray) -> bytes:
-    """Lossless PNG bytes of an RGB image (deterministic: OpenCV's zlib at level 3, no timestamps)."""
-    ok, data = cv2.imencode(".png", cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR),
-                            [cv2.IMWRITE_PNG_COMPRESSION, 3])
+def encode_jpeg(rgb: np.ndarray, quality: int = JPEG_QUALITY) -> bytes:
+    """JPEG bytes of an RGB image (deterministic: baseline, 4:2:0 chroma, no timestamps)."""
+    ok, data = cv2.imencode(".jpg", cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR),
+                            [cv2.IMWRITE_JPEG_QUALITY, quality,
+                             cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_420])
     if not ok:
-        raise ValueError(f"PNG encoding of a {rgb.shape} image failed")
+        raise ValueError(f"JPEG encoding of a {rgb.shape} image failed")
     return data.tobytes()
+
+
+def decode_jpeg(data: bytes) -> np.ndarray:
+    """The RGB (H, W, 3) uint8 picture of :func:`encode_jpeg`'s bytes, as any reader of the table decodes it."""
+    return cv2.cvtColor(cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
 
 
 def _parameters(start: Any) -> dict[str, Any]:
@@ -261,7 +281,7 @@ def _rgb(pixels: np.ndarray) -> np.ndarray:
 
 
 def _row(start: Any, parameters: dict[str, Any], view: int, rgb: np.ndarray) -> dict[str, Any]:
-    """One picture's row: identity, factors, labels and the LAB histogram."""
+    """One picture's row: identity, factors, labels, the stored JPEG and the LAB histogram of its decoding."""
     instance = parameters.get("instance") or start.object_id
     attributes = parameters["attributes"]
     row: dict[str, Any] = {
@@ -271,20 +291,21 @@ def _row(start: Any, parameters: dict[str, Any], view: int, rgb: np.ndarray) -> 
         "trial_index": int(start.trial_index),
         "category": parameters.get("category"),
         "instance": instance,
-        "image": f"images/{start.session}/{instance}_v{view:02d}.png",
+        "image": f"images/{start.session}/{instance}_v{view:02d}.jpg",
         "view": view,
-        "image_png": encode_png(rgb),
+        "image_jpeg": encode_jpeg(rgb),
     }
     for name in ATTRIBUTE_LABELS:
         value = attributes[name]
         row[name] = float(value) if name in CONTINUOUS_ATTRIBUTES else bool(value)
     row |= dict.fromkeys(AFFORDANCE_LABELS)  # labelled by join() from the behaviour attempts
-    row |= {column: float(v) for column, v in zip(COLOUR_COLUMNS, lab_histogram(rgb), strict=True)}
+    stored = decode_jpeg(row["image_jpeg"])  # the features are the published picture's, not the raw frame's
+    row |= {column: float(v) for column, v in zip(COLOUR_COLUMNS, lab_histogram(stored), strict=True)}
     return row
 
 
 CONVERTER = pipeline.Converter(
-    protocol=PROTOCOL, schema=HERMANS2011_IMAGES, version=VERSION, params={"lab_bins": list(LAB_BINS)},
-    required_topics=REQUIRED_TOPICS, convert_trial=convert_trial, topic_types=TOPICS, requires=requires,
-    finalise=join,
+    protocol=PROTOCOL, schema=HERMANS2011_IMAGES, version=VERSION,
+    params={"lab_bins": list(LAB_BINS), "jpeg_quality": JPEG_QUALITY}, required_topics=REQUIRED_TOPICS,
+    convert_trial=convert_trial, topic_types=TOPICS, requires=requires, finalise=join,
 )

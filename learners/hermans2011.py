@@ -19,12 +19,12 @@ per-affordance accuracy at the largest size (Fig. 8), and novel categories: each
 300 training images from the other five, 5 draws (Fig. 10); trivial baselines beside every table.
 
 **Table contract**: one row per image, either what ``afford convert`` writes
-(``afford_data.schemas.HERMANS2011_IMAGES``: the picture as ``image_png`` and the ``colour`` view; the texton and
+(``afford_data.schemas.HERMANS2011_IMAGES``: the picture as ``image_jpeg`` and the ``colour`` view; the texton and
 SIFT histograms are then built per fold, below) or a table with all three views stored
 (``afford_data.schemas.HERMANS2011``, e.g. a user's own features; used as given):
 
 - factors: ``category`` (ball, book, box, container, shoe, towel), ``instance`` (object id), ``image``
-  (the image file, relative to the dataset directory);
+  (the picture's name);
 - views (float64, each row of each view an L1-normalised histogram summing to 1): ``texton`` 256 columns
   ``texton_000`` … ``texton_255``; ``colour`` LAB 12 × 6 × 6 = 432 columns ``colour_000`` … ``colour_431``;
   ``sift`` 512 columns ``sift_000`` … ``sift_511``;
@@ -638,7 +638,7 @@ def _vocabulary_provenance(stored: bool) -> dict[str, Any] | None:
 
 def _extract_all(executor: Any, feature_table: Any, cache: str) -> None:
     """Every picture's descriptors into the on-disk ``cache``, once, shared by the executor's workers."""
-    tasks = [{"cache": cache, "image": image} for image in feature_table.table.column("image_png").to_pylist()]
+    tasks = [{"cache": cache, "image": image} for image in feature_table.table.column("image_jpeg").to_pylist()]
     executor.map_in_order(_extract_one, tasks, "learn hermans2011 descriptors", "image",
                           lambda i: f"{PROTOCOL} descriptors of {feature_table.sample_ids[i]}")
 
@@ -677,7 +677,7 @@ def _data(source: dict[str, Any]) -> dict[str, Any]:
             raise RuntimeError(f"{source['table']} changed during the run")
         data = _arrays(feature_table)
         if source["cache"] is not None:
-            data["descriptors"] = _descriptors(feature_table.table.column("image_png").to_pylist(),
+            data["descriptors"] = _descriptors(feature_table.table.column("image_jpeg").to_pylist(),
                                                Path(source["cache"]))
         _LOADED.clear()
         _LOADED[key] = data
@@ -919,7 +919,7 @@ def check_table(feature_table: Any) -> None:
     """Refuse (one line) a table this experiment cannot run on: not a hermans2011 table, neither of its schemas
     (``HERMANS2011_IMAGES``, what the converter writes, or ``HERMANS2011`` with every view stored), rows not
     uniquely identified, a stored histogram with missing or negative values or not summing to 1, a picture
-    missing or not PNG / JPEG, a missing label, fewer than two categories. ``publish`` runs the same check, so
+    missing or not JPEG, a missing label, fewer than two categories. ``publish`` runs the same check, so
     every published hermans2011 dataset is learnable."""
     from afford_data.errors import InputError, ValidationFailed
     from afford_data.schemas import HERMANS2011, HERMANS2011_IMAGES
@@ -939,10 +939,10 @@ def check_table(feature_table: Any) -> None:
                                    f"({'missing or negative values' if bad else 'not summing to 1'}); {PROTOCOL} "
                                    "needs every view of every image")
     if not stored:
-        images = feature_table.table.column("image_png").to_pylist()
-        unreadable = sum(not (image or b"").startswith((b"\x89PNG\r\n\x1a\n", b"\xff\xd8\xff")) for image in images)
+        images = feature_table.table.column("image_jpeg").to_pylist()
+        unreadable = sum(not (image or b"").startswith(b"\xff\xd8\xff") for image in images)
         if unreadable:
-            raise ValidationFailed(f"{where}: {unreadable} rows without a PNG or JPEG picture in image_png; "
+            raise ValidationFailed(f"{where}: {unreadable} rows without a JPEG picture in image_jpeg; "
                                    f"{PROTOCOL} learns its texton and SIFT vocabularies from every image")
     for name in (*ATTRIBUTES, *AFFORDANCES):
         missing = feature_table.table.column(name).null_count

@@ -446,12 +446,12 @@ def fold_histograms(images: Sequence[ImageDescriptors], train: Sequence[int] | n
 def split_views(feature_table: Any, train: Sequence[int] | np.ndarray, random_state: Any = None,
                 cache: DescriptorCache | None = None, vocabulary: VisualVocabulary | None = None
                 ) -> dict[str, np.ndarray]:
-    """The three histogram views of every row of a converted table (``HERMANS2011_IMAGES``: its ``image_png``
+    """The three histogram views of every row of a converted table (``HERMANS2011_IMAGES``: its ``image_jpeg``
     and ``colour`` columns) for one split: ``texton`` and ``sift`` from vocabularies fitted on the rows
     ``train`` (:func:`fold_histograms`), ``colour`` as stored. What ``learners.hermans2011`` calls per fold in
     place of a table's stored texton and SIFT views; pass one ``cache`` for all folds so each picture's
     descriptors are extracted once."""
     cache = cache or DescriptorCache()
-    images = cache.many(feature_table.table.column("image_png").to_pylist())
+    images = cache.many(feature_table.table.column("image_jpeg").to_pylist())
     histograms = fold_histograms(images, train, random_state, vocabulary)
     return {"texton": histograms["texton"], "colour": feature_table.view("colour"), "sift": histograms["sift"]}

@@ -1,7 +1,7 @@
 """hermans2011 conversion of a tiny real quick recording (two instances, two views each, recorded once per
 module, at the quick 384 x 240) joined with a behaviour session (one attempt recorded, the others copies of it
-with their stated outcomes): one row per picture with its PNG, LAB histogram, attributes and the affordances
-of its instance's attempts; bad input is one error line."""
+with their stated outcomes): one row per picture with its JPEG, the LAB histogram of that JPEG, attributes and
+the affordances of its instance's attempts; bad input is one error line."""
 
 from __future__ import annotations
 
@@ -121,8 +121,8 @@ def pictures(trial: Path) -> list[np.ndarray]:
         return [image_pixels(message) for _, _, message in bag.messages([converter.IMAGE])]
 
 
-def test_each_picture_is_one_row_with_its_png_lab_histogram_and_the_instance_labels(session: Path,
-                                                                                   table: Path) -> None:
+def test_each_picture_is_one_row_with_its_jpeg_lab_histogram_and_the_instance_labels(session: Path,
+                                                                                    table: Path) -> None:
     converted = read_table(table)
     assert converted.protocol == "hermans2011" and len(converted) == len(INSTANCES) * VIEWS
     assert converted.table.schema.names == HERMANS2011_IMAGES.arrow_schema().names
@@ -134,16 +134,36 @@ def test_each_picture_is_one_row_with_its_png_lab_histogram_and_the_instance_lab
         instance = objects.get(row["instance"])
         assert row["category"] == instance.category and row["view"] in (0, 1)
         assert row["category"] in learner.CATEGORIES  # the names the learner's per-category results use
-        assert row["image"] == f"images/hermans2011-s3/{row['instance']}_v{row['view']:02d}.png"
-        assert np.array_equal(features.decode_png(row["image_png"]), picture)  # lossless
+        assert row["image"] == f"images/hermans2011-s3/{row['instance']}_v{row['view']:02d}.jpg"
+        stored = row["image_jpeg"]
+        assert stored.startswith(b"\xff\xd8\xff") and stored == converter.encode_jpeg(picture)  # JPEG SOI
+        decoded = converter.decode_jpeg(stored)
+        assert decoded.shape == picture.shape == (240, 384, 3)  # the recorded (quick) size
+        assert np.sqrt(np.mean((decoded.astype(float) - picture) ** 2)) < 4  # q90: near the recorded frame
+        assert np.array_equal(features.decode_png(stored), decoded)  # what the learner's features start from
         truth = instance.attributes()
         assert all(row[name] == (bool(value) if name.startswith(("shape_", "colour_", "material_")) else value)
                    for name, value in truth.items())
         assert all(isinstance(row[name], bool) for name in converter.AFFORDANCE_LABELS)  # joined: see below
     lab = converted.view("colour")
     assert np.allclose(lab.sum(axis=1), 1.0)
-    assert np.allclose(lab[0], converter.lab_histogram(recorded[0]))
     assert not np.allclose(lab[0], lab[VIEWS])  # a ball and a towel differ in colour
+
+
+def test_the_colour_view_is_the_histogram_of_the_stored_picture_not_of_the_raw_frame(session: Path,
+                                                                                    table: Path) -> None:
+    converted = read_table(table)
+    lab = converted.view("colour")
+    recorded = [picture for trial in sorted(session.glob("trial-*.mcap")) for picture in pictures(trial)]
+    for i, (stored, raw) in enumerate(zip(converted.table.column("image_jpeg").to_pylist(), recorded, strict=True)):
+        assert np.array_equal(lab[i], converter.lab_histogram(converter.decode_jpeg(stored)))  # bit for bit
+        assert np.abs(lab[i] - converter.lab_histogram(raw)).sum() > 0.01  # the raw frame's would differ
+
+
+def test_the_same_frame_gives_the_same_jpeg_bytes(session: Path) -> None:
+    frame = pictures(session / "trial-00000.mcap")[0]
+    first = converter.encode_jpeg(frame)
+    assert converter.encode_jpeg(frame.copy()) == first and converter.encode_jpeg(np.asfortranarray(frame)) == first
 
 
 def test_the_split_vocabularies_come_from_the_table_pictures_of_the_training_rows(table: Path) -> None:
@@ -164,7 +184,7 @@ def test_a_second_conversion_takes_every_row_from_the_cache_and_writes_the_same_
     assert summary.ok and summary.cached == len(INSTANCES) + ATTEMPTS and summary.converted == 0
     assert summary.rows == len(INSTANCES) * VIEWS and f"wrote {summary.rows} rows" in str(summary)
     assert f"joined: attempts: {ATTEMPTS}" in str(summary)
-    assert read_table(table).table.equals(before)  # the PNG bytes too, through the cache's JSON
+    assert read_table(table).table.equals(before)  # the JPEG bytes too, through the cache's JSON
     again = tmp_path / "again.parquet"  # inputs in another order, converted afresh (two workers: the slow test)
     assert converter.convert([behaviour_session, session], again).converted == len(INSTANCES) + ATTEMPTS
     assert again.read_bytes() == table.read_bytes()  # (the provenance names the git revision: convert both now)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
@@ -359,12 +360,12 @@ def picture(category: str, colour: tuple[int, int, int], rng: np.random.Generato
 
 
 def images_table(counts: dict[str, int] = PICTURED, seed: int = 0) -> pa.Table:
-    """What the converter writes (HERMANS2011_IMAGES) for synthetic pictures: per image its PNG, its LAB
-    histogram and its instance's attributes; affordances follow the attributes (no noise)."""
-    from converters.hermans2011 import encode_png, lab_histogram
+    """What the converter writes (HERMANS2011_IMAGES) for synthetic pictures: per image its JPEG, the LAB
+    histogram of its decoding and its instance's attributes; affordances follow the attributes (no noise)."""
+    from converters.hermans2011 import decode_jpeg, encode_jpeg, lab_histogram
 
     rng = np.random.default_rng(seed)
-    columns: dict[str, list] = {name: [] for name in ("category", "instance", "image", "view", "image_png",
+    columns: dict[str, list] = {name: [] for name in ("category", "instance", "image", "view", "image_jpeg",
                                                       *ATTRIBUTES, *AFFORDANCES)}
     colour = []
     for category, count in counts.items():
@@ -381,10 +382,10 @@ def images_table(counts: dict[str, int] = PICTURED, seed: int = 0) -> pa.Table:
                 pixels = picture(category, RGB[name], rng)
                 columns["category"].append(category)
                 columns["instance"].append(f"{category}_{i:02d}")
-                columns["image"].append(f"images/{category}_{i:02d}_v{view}.png")
+                columns["image"].append(f"images/{category}_{i:02d}_v{view}.jpg")
                 columns["view"].append(view)
-                columns["image_png"].append(encode_png(pixels))
-                colour.append(lab_histogram(pixels))
+                columns["image_jpeg"].append(encode_jpeg(pixels))
+                colour.append(lab_histogram(decode_jpeg(columns["image_jpeg"][-1])))
                 for attribute in ATTRIBUTES:
                     columns[attribute].append(bool(a[attribute]) if attribute in BINARY_ATTRIBUTES
                                               else float(a[attribute]))
@@ -420,7 +421,7 @@ def fold_X(path: Path, cache: Path, train: np.ndarray, seed: int = 5) -> np.ndar
     source = {"table": str(path), "sha256": table.sha256, "cache": str(cache)}
     hermans2011._LOADED.clear()
     try:
-        for image in table.table.column("image_png").to_pylist():
+        for image in table.table.column("image_jpeg").to_pylist():
             hermans2011._extract_one({"cache": str(cache), "image": image})
         return hermans2011._fold_data(hermans2011._data(source), train, seed)["X"]
     finally:
@@ -431,11 +432,23 @@ def test_images_table_is_learnable_and_its_pictures_checked(images_path: Path, t
     table = read_table(images_path)
     hermans2011.check_table(table)  # the converter's schema, no texton or sift view
     assert set(table.views) == {"colour"} and not hermans2011._stored_views(table)
-    bad = images_table().set_column(table.table.schema.get_field_index("image_png"), "image_png",
-                                    pa.array([b"not a picture"] * len(table), pa.binary()))
-    with pytest.raises(ValidationFailed, match="24 rows without a PNG or JPEG picture"):
+    column = table.table.schema.get_field_index("image_jpeg")
+    bad = images_table().set_column(column, "image_jpeg", pa.array([b"not a picture"] * len(table), pa.binary()))
+    with pytest.raises(ValidationFailed, match="24 rows without a JPEG picture in image_jpeg"):
         hermans2011.learn(tmp_path / "out", table=write_images(bad, tmp_path / "bad.parquet"))
     assert not (tmp_path / "out").exists()
+
+
+def test_a_table_without_the_jpeg_column_is_one_error_naming_it(images_path: Path, tmp_path: Path) -> None:
+    """A table of an older converter (its pictures in image_png) is refused, saying what is missing."""
+    table = pq.read_table(images_path)
+    old = table.rename_columns(["image_png" if name == "image_jpeg" else name for name in table.column_names])
+    metadata = {key: value.replace(b"image_jpeg", b"image_png") for key, value in table.schema.metadata.items()}
+    path = tmp_path / "old.parquet"
+    pq.write_table(old.replace_schema_metadata(metadata), path)  # as written then (write_table would refuse it now)
+    with pytest.raises(ValidationFailed, match="missing columns image_jpeg; extra columns image_png") as refused:
+        hermans2011.learn(tmp_path / "out", table=path)
+    assert "\n" not in str(refused.value) and not (tmp_path / "out").exists()
 
 
 def test_vocabularies_never_see_test_images(images_path: Path, descriptor_cache: Path, tmp_path: Path) -> None:
@@ -449,12 +462,12 @@ def test_vocabularies_never_see_test_images(images_path: Path, descriptor_cache:
         assert np.mean(categories[D.argmin(axis=1)] == categories) > 0.85
 
     def changed(row: int) -> np.ndarray:
-        from converters.hermans2011 import encode_png
+        from converters.hermans2011 import encode_jpeg
 
         table = images_table()
-        images = table.column("image_png").to_pylist()
-        images[row] = encode_png(picture("towel", RGB["green"], np.random.default_rng(99)))
-        path = write_images(table.set_column(table.schema.get_field_index("image_png"), "image_png",
+        images = table.column("image_jpeg").to_pylist()
+        images[row] = encode_jpeg(picture("towel", RGB["green"], np.random.default_rng(99)))
+        path = write_images(table.set_column(table.schema.get_field_index("image_jpeg"), "image_jpeg",
                                              pa.array(images, pa.binary())), tmp_path / f"changed-{row}.parquet")
         return fold_X(path, descriptor_cache, train)
 
@@ -513,4 +526,4 @@ def test_publish_takes_the_images_table(images_path: Path, tmp_path: Path) -> No
     assert (version / "features.parquet").read_bytes() == images_path.read_bytes()
     assert sorted(p.name for p in (version / "splits").iterdir()) == ["leave-one-category-out.json",
                                                                        "train-sizes.json"]
-    assert "`image_png`" in (version / "README.md").read_text()
+    assert "`image_jpeg`" in (version / "README.md").read_text()

@@ -231,7 +231,7 @@ def test_vocabularies_are_fitted_on_the_training_images_only() -> None:
 
 
 def test_the_same_seed_gives_the_same_histograms_and_a_cache_hit_the_same_descriptors(tmp_path) -> None:
-    images = [converter.encode_png(textured(seed)) for seed in range(3)]
+    images = [converter.encode_jpeg(textured(seed)) for seed in range(3)]
     cache = features.DescriptorCache(tmp_path / "descriptors")
     first = cache.many(images)
     again = features.DescriptorCache(tmp_path / "descriptors").many(images)  # read back from disk

@@ -10,16 +10,16 @@ vocabularies are learned on each split's training images, by the learner (:mod:`
 
 Why JPEG quality 90, not lossless PNG: the pictures are the published dataset, and the camera model's sensor
 noise (``recorder/assets/variability/hermans2011.yaml``: 8000 e⁻ full well, 12 e⁻ read noise) leaves PNG little
-to compress. Measured on a 768 × 480 recording (six pictures of three instances, seed 3): PNG 497 kB a picture,
-JPEG q90 21 kB (23× less; 375 pictures 186 MB against 8 MB). The codec's error is of the order of the sensor's
-noise: 1.9 RMS per RGB channel in 8-bit units (PSNR 42.7 dB; 1.1 in grey) against a sensor-noise std of 1.5 on
-the same pictures (2.7 at level 32, 1.4 at 192); higher qualities hardly lower it (q97: 1.8 at 72 kB; the
-RGB–YCbCr round trip alone costs 0.8). The LAB histogram, though, moves with any lossy codec: most pixels are
-near-neutral, their a and b on the bins' edge at 128, so q90 moves it by L1 0.16–0.96 (one more draw of the
-sensor noise: 0.14–0.22). Hence every feature the table holds is computed from the stored picture (the LAB
-histogram from the decoded JPEG, the learner's texton and SIFT words from the same bytes), so features
-recomputed from the published pictures are the table's own. The encoding is deterministic (same frame, same
-bytes: libjpeg's baseline coder, 4:2:0 chroma).
+to compress. Measured (``bench/bench_hermans2011_pictures.py``) on a 768 × 480 recording (six pictures of three
+instances, seed 3): PNG 497 kB a picture, JPEG q90 21 kB (23× less; 375 pictures 186 MB against 8 MB). The
+codec's error is of the order of the sensor's noise: in 8-bit units 1.9 RMS per RGB channel (PSNR 42.7 dB) and
+1.1 in grey, against the sensor noise's std of 1.6 per channel and 1.1 in grey on the same pictures (2.7 at
+level 32, 1.4 at 192); higher qualities hardly lower it (q97: 1.8 at 72 kB; the RGB–YCbCr round trip alone costs
+0.8). The LAB histogram, though, moves with any lossy codec: most pixels are near-neutral, their a and b on the
+bins' edge at 128, so q90 moves it by L1 0.16–0.96 (one more draw of the sensor noise: 0.14–0.22). Hence every
+feature the table holds is computed from the stored picture (the LAB histogram from the decoded JPEG, the
+learner's texton and SIFT words from the same bytes), so features recomputed from the published pictures are the
+table's own. The encoding is deterministic (same frame, same bytes: libjpeg's baseline coder, 4:2:0 chroma).
 
 The seven affordances are not in a viewing session: the robot finds them by trying, in a behaviour session
 (``afford record hermans2011 --behaviours``, one attempt a trial). So the table is converted from both::

@@ -235,7 +235,8 @@ def test_the_recorded_attempt_carries_its_outcome_where_the_converter_reads_it(r
         events = [message for _, _, message in bag.messages([converter.TRIAL])]
         assert converter.requires(bag) == (converter.TRIAL,)  # no pictures needed in an attempt
     end = json.loads(events[-1].parameters_json)
-    assert end["behaviour"] == "push" and end["instance"] == "ball_01" and end["outcome"]["success"] is True
+    assert end["behaviour"] == "push" and end["instance"] == "ball_01"
+    assert end["outcome"]["success"] is False and end["outcome"]["measures"]["kept"] is False  # it rolled away
     assert converter.BEHAVIOURS == behaviours.AFFORDANCES  # one mapping, stated on both sides
 
 

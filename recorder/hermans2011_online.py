@@ -114,8 +114,9 @@ def plan(table: Any, *, seed: int = 0, quick: bool = False, rig: Mapping[str, An
         "region": {"distance_m": REGION_DISTANCE_M, "half_width_m": REGION_HALF_WIDTH_M, "place_m": PLACE_M},
         "behaviours": {behaviour: CLEANUP_AFFORDANCES[behaviour] for behaviour in CLEANUP_BEHAVIOURS},
         "session_seeds": seeds,
-        "seeds": f"session seeds SeedSequence([seed, {ONLINE_STREAM}, crc32(name)]) for views and behaviours; each "
-                 "picture's clean-up seed the same of its sample_id (its approach and its situation's draw)",
+        "seeds": f"session seeds SeedSequence([seed, {ONLINE_STREAM}, crc32(name)]) for views and behaviours; a "
+                 f"picture's clean-up seed SeedSequence([seed, {ONLINE_STREAM}, crc32(sample_id)]) draws its "
+                 "approach and its situation",
     }
     return OnlinePlan(sessions=sessions, perform=partial(perform, seed=seed, level=config.variability),
                       details=details)

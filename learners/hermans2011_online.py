@@ -21,7 +21,9 @@ Every clean-up behaviour is performed on every picture's object, so the report s
 success rate of the attribute method's choice, of direct perception's, of the same rule on the TRUE affordances
 (what the new behaviour attempts found: the best a perfect classifier can do with this rule), of a random
 behaviour (its expectation: the mean over the four behaviours of their success, not a sample) and of the oracle
-(some behaviour succeeds). The paper reports no number for the task, so there is none to compare with.
+(some behaviour succeeds), and beside them each behaviour's own rate (always choosing the best of them needs no
+perception: the choice is worth what it gains over that). The paper reports no number for the task, so there is
+none to compare with.
 """
 
 from __future__ import annotations
@@ -131,6 +133,7 @@ def results(model: CleanupModel, choices: list[dict[str, Any]], outcomes: list[d
                          "picks": choice["picks"], "affordances": choice["affordances"], "success": success,
                          "scores": scores, "measures": outcome["measures"]})
     per_category = _per_category(pictures)
+    per_behaviour = {b: float(np.mean([p["success"][b] for p in pictures])) for b in PREFERENCE}
     return {
         "metrics": {f"cleanup_{who}": {"mean": float(np.mean([p["scores"][who] for p in pictures])),
                                        "std": float(np.std([row[who] for row in per_category])), "paper": None,
@@ -139,7 +142,8 @@ def results(model: CleanupModel, choices: list[dict[str, Any]], outcomes: list[d
             "views_per_instance": plan["views_per_instance"], "rig": plan["rig"], "region": plan["region"],
             "behaviours": plan["behaviours"], "preference": list(PREFERENCE), "fallback": FALLBACK,
             "session_seeds": plan["session_seeds"],
-            "model_pictures": model.rows, "table": table, "failures": failures, "per_category": per_category,
+            "model_pictures": model.rows, "table": table, "failures": failures, "per_behaviour": per_behaviour,
+            "per_category": per_category,
             "pictures": pictures, "seeds": plan["seeds"],
             "std": "population (ddof=0) over categories; mean pooled over all pictures",
         },
@@ -167,6 +171,9 @@ def section(online: Mapping[str, Any]) -> str:
         "| chooser | success |", "|---|---|",
         *(f"| {CHOOSERS[name.removeprefix('cleanup_')]} (`{name}`) | {100 * m['mean']:.1f} % ± {100 * m['std']:.1f} % |"
           for name, m in metrics.items()),
+        "", "Each behaviour alone, performed on every object (the best of them is what always choosing it "
+        "would do, without looking): " + ", ".join(f"{b} {100 * rate:.0f} %" for b, rate in
+                                                   details["per_behaviour"].items()) + ".",
         "", "Per category (success rate):", "",
         "| category | pictures | " + " | ".join(CHOOSERS) + " |", "|---|---|" + "---|" * len(CHOOSERS),
         *(f"| {row['category']} | {row['n']} | " + " | ".join(f"{100 * row[who]:.0f} %" for who in CHOOSERS) + " |"

@@ -145,12 +145,14 @@ def test_the_random_baseline_is_the_mean_over_behaviours_and_the_oracle_any(onli
     assert [row["category"] for row in online["online"]["per_category"]] == ["ball", "box"]
     assert metrics["cleanup_oracle"]["folds"] == [0.5, 1.0] and metrics["cleanup_oracle"]["std"] == 0.25
     assert all(m["paper"] is None for m in metrics.values())
+    assert online["online"]["per_behaviour"] == {"carry": 1 / 3, "push": 2 / 3, "drag": 0.0, "shove": 1 / 3}
 
 
 def test_the_report_section_and_its_bar_chart(online: dict[str, Any], tmp_path: Path) -> None:
     text = online_learner.section(online)
     assert text.startswith(online_learner.SECTION)
     assert "| ball | 2 | 50 % | 50 % | 50 % | 38 % | 50 % |" in text and "| box | 1 | 0 % | 100 %" in text
+    assert "alone, performed on every object" in text and "carry 33 %, push 67 %, drag 0 %, shove 33 %." in text
     assert "| box_01 | 0° | carry ✗ | push ✓ | push ✓ | push |" in text and "| ball_02 | 0° | push ✗" in text
     online_learner.write_figures(tmp_path, online)
     assert (tmp_path / online_learner.FIGURE).read_bytes().startswith(b"\x89PNG")

@@ -61,6 +61,7 @@ import sapien
 
 from afford_data import messages
 from afford_data.errors import InputError
+from afford_data.executors import Executor
 from afford_data.write_queue import RECORDING_QUEUE_SIZE
 from afford_data.writer import RecordingWriter
 from recorder import hermans2011_objects as objects
@@ -305,10 +306,12 @@ def make_config(*, quick: bool = False, instances: str | Sequence[str] | None = 
 
 
 def record_session(out: Path, *, seed: int = 0, workers: int = 1, executor: str = "local",
-                   address: str | None = None, quick: bool = False, **options: Any) -> Path:
-    """Record (or resume) a hermans2011 session into ``out``; returns the session directory."""
+                   address: str | None = None, quick: bool = False, pool: Executor | None = None,
+                   **options: Any) -> Path:
+    """Record (or resume) a hermans2011 session into ``out`` (on ``pool`` when given: the closed loop records
+    its sessions on one); returns the session directory."""
     return record_protocol_session(out, PROTOCOL, make_config, seed=seed, workers=workers, executor=executor,
-                                   address=address, quick=quick, options=options)
+                                   address=address, quick=quick, options=options, pool=pool)
 
 
 def regeneration_trials(options: dict[str, Any]) -> int:

@@ -13,13 +13,14 @@ affordances).
 The clean-up: the object lies on the floor at the world origin as a behaviour attempt's does
 (:class:`recorder.hermans2011_behaviours.Trying`), the robot coming in along the *clean-up direction* ``u``
 (an approach of :data:`recorder.hermans2011.APPROACHES_DEG` in the object's frame, drawn per picture). The
-target region is the floor beyond a boundary line :data:`REGION_DISTANCE_M` ahead of the object's centre along
-``u``, up to :data:`REGION_HALF_WIDTH_M` either side of the approach line: a 1-m-wide zone along a room's edge
-where objects are put away (why a zone beyond a line, not a disc: a shoved ball keeps rolling on this floor,
-which has no rolling resistance, so it could never come to rest inside a disc; why 0.4 m: the behaviours place
-the object at :data:`PLACE_M` = 0.5 m, the haul the behaviour attempts verified carrying and dragging over, and
-the line 0.1 m short of it is the shortfall those attempts allow, 20 %). The clean-up behaviours, each the
-behaviour rig's motion carried on to the region (:data:`CLEANUP_AFFORDANCES`):
+target region is the floor from :data:`REGION_DISTANCE_M` to :data:`REGION_DISTANCE_M` + :data:`REGION_DEPTH_M`
+ahead of the object's centre along ``u``, up to :data:`REGION_HALF_WIDTH_M` either side of the approach line: a
+1 m × 0.6 m patch where objects are put away (why 0.4 m: the behaviours place the object at :data:`PLACE_M` =
+0.5 m, the haul the behaviour attempts verified carrying and dragging over, and the line 0.1 m short of it is
+the shortfall those attempts allow, 20 %; why bounded: "within a specified region", and an unbounded zone let a
+ball knocked towards it count as put away however far it rolled, so pushing cleaned up everything and no choice
+could beat it; this floor has no rolling resistance, so a pushed or shoved ball rolls out of the patch). The clean-up
+behaviours, each the behaviour rig's motion carried on to the region (:data:`CLEANUP_AFFORDANCES`):
 
 - ``carry``: grasp and lift it, drive until it is over :data:`PLACE_M`, put it down, open, back off;
 - ``push``: the back plate drives on with the object until its centre would be at :data:`PLACE_M`;
@@ -72,9 +73,9 @@ CLEANUP_BEHAVIOURS = ("carry", "push", "drag", "shove")
 """The behaviours that can move an object into the region, in the order of preference of the learner's half."""
 CLEANUP_AFFORDANCES = {behaviour: AFFORDANCES[behaviour] for behaviour in CLEANUP_BEHAVIOURS}
 """The affordance whose presence says each clean-up behaviour can work (carryable, pushable, dragable, rollable)."""
-REGION_DISTANCE_M, REGION_HALF_WIDTH_M = 0.4, 0.5
-"""The region's boundary line ahead of the object's centre along the clean-up direction, and its half width
-across (module docstring)."""
+REGION_DISTANCE_M, REGION_DEPTH_M, REGION_HALF_WIDTH_M = 0.4, 0.6, 0.5
+"""The region's near edge ahead of the object's centre along the clean-up direction, its depth along it and its
+half width across (module docstring)."""
 PLACE_M = 0.5
 """Where push, carry and drag put the object's centre along the clean-up direction."""
 BACK_OFF_M = 0.3
@@ -111,7 +112,8 @@ def plan(table: Any, *, seed: int = 0, quick: bool = False, rig: Mapping[str, An
         "views_per_instance": views, "instances": len(instances),
         "rig": {"resolution": list(config.resolution), "render": config.render, "image_codec": config.image_codec,
                 "variability": config.variability},
-        "region": {"distance_m": REGION_DISTANCE_M, "half_width_m": REGION_HALF_WIDTH_M, "place_m": PLACE_M},
+        "region": {"distance_m": REGION_DISTANCE_M, "depth_m": REGION_DEPTH_M, "half_width_m": REGION_HALF_WIDTH_M,
+                   "place_m": PLACE_M},
         "behaviours": {behaviour: CLEANUP_AFFORDANCES[behaviour] for behaviour in CLEANUP_BEHAVIOURS},
         "session_seeds": seeds,
         "seeds": f"session seeds SeedSequence([seed, {ONLINE_STREAM}, crc32(name)]) for views and behaviours; a "
@@ -184,7 +186,8 @@ class CleanUp(Trying):
         centre = np.asarray(self.object.pose.p[:2], dtype=np.float64)
         along, across = float(centre @ self.toward), float(centre @ np.array([-self.toward[1], self.toward[0]]))
         m.update(object_toward_m=along, object_beside_m=across, base_tipped_deg=self.tipped,
-                 in_region=along >= self.distance_m and abs(across) <= REGION_HALF_WIDTH_M)
+                 in_region=self.distance_m <= along <= self.distance_m + REGION_DEPTH_M
+                 and abs(across) <= REGION_HALF_WIDTH_M)
         m["success"] = m["in_region"] and m["upright"] and self.tipped < TIPPED_DEG
         return m
 

@@ -19,7 +19,7 @@ from converters import hermans2011 as converter
 from learners import hermans2011_online as online_learner
 from recorder import hermans2011, hermans2011_behaviours
 from recorder import hermans2011_online as online_recorder
-from recorder.hermans2011_online import PLACE_M, REGION_DISTANCE_M, CleanUp, clean_up
+from recorder.hermans2011_online import PLACE_M, REGION_DEPTH_M, REGION_DISTANCE_M, CleanUp, clean_up
 
 NONE = dict.fromkeys(online_learner.AFFORDANCE_OF.values(), False)
 
@@ -36,9 +36,9 @@ def test_a_pushed_box_ends_in_the_region_and_the_same_push_misses_a_farther_one(
     assert moved == {k: v for k, v in far.items() if k not in ("success", "in_region")}  # the same push
 
 
-def test_a_shoved_ball_rolls_into_the_region_and_a_shoved_box_stops_short() -> None:
+def test_a_shoved_ball_rolls_out_through_the_region_and_a_shoved_box_stops_short_of_it() -> None:
     ball, box = clean_up("ball_01", "shove", 0.0), clean_up("box_01", "shove", 0.0)
-    assert ball["success"] and ball["touched"] and ball["object_toward_m"] > PLACE_M
+    assert not ball["success"] and ball["touched"] and ball["object_toward_m"] > REGION_DISTANCE_M + REGION_DEPTH_M
     assert not box["success"] and 0.0 < box["object_toward_m"] < REGION_DISTANCE_M
 
 

@@ -35,10 +35,11 @@ def test_publish_refuses_a_protocol_whose_learner_declares_no_splits(tmp_path: P
     assert not list(tmp_path.iterdir())
 
 
-def test_only_mar2015_declares_quick_reproduction_options_and_an_online_experiment() -> None:
+def test_quick_reproduction_options_and_online_experiments_are_declared_where_a_protocol_has_them() -> None:
     assert registry.module("mar2015", "recorder").QUICK_REPRODUCTION == {"trials_per_pose": 3}
     assert not hasattr(registry.module("ridge2009", "recorder"), "QUICK_REPRODUCTION")
     assert closed_loop.has_online_experiment("mar2015") and not closed_loop.has_online_experiment("ridge2009")
+    assert closed_loop.has_online_experiment("hermans2011") and not closed_loop.has_online_experiment("ridge2013")
     assert closed_loop.online_metrics("mar2015") == {"goal_accuracy", "mean_abs_error"}
     assert closed_loop.online_metrics("ridge2009") == set()
     with pytest.raises(InputError, match=r"ridge2009.*no online experiment"):

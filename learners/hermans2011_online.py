@@ -161,9 +161,9 @@ def section(online: Mapping[str, Any]) -> str:
         "the paper gives no success rate for it. Here: one new picture of each of the dataset's instances "
         f"({details['views_per_instance']} a instance, session seeds of their own), converted along the "
         f"perception path; the model fitted on all {details['model_pictures']} pictures of the dataset; the region "
-        f"is the floor beyond a line {region['distance_m']} m ahead of the object's centre, "
-        f"{2 * region['half_width_m']:g} m wide; a clean-up succeeds if the object ends in it upright and the "
-        "robot did not tip. Choice: the first of " + ", ".join(
+        f"is the floor from {region['distance_m']:g} to {region['distance_m'] + region['depth_m']:g} m ahead of the "
+        f"object's centre, {2 * region['half_width_m']:g} m wide; a clean-up succeeds if the object ends in it "
+        "upright and the robot did not tip. Choice: the first of " + ", ".join(
             f"{b} ({details['behaviours'][b]})" for b in details["preference"]) + " whose affordance is predicted "
         f"present, {details['fallback']} when none is. Every behaviour is performed on every object, so "
         "random is its exact expectation and the oracle the share of objects some behaviour cleans up. Mean over "

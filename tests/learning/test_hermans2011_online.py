@@ -111,7 +111,8 @@ def test_pick_takes_the_first_present_affordance_in_the_preference_order() -> No
     assert online_learner.pick(NONE) == online_learner.FALLBACK == "push"
 
 
-PLAN = {"views_per_instance": 1, "rig": {}, "region": {"distance_m": 0.4, "half_width_m": 0.5, "place_m": 0.5},
+PLAN = {"views_per_instance": 1, "rig": {},
+        "region": {"distance_m": 0.4, "depth_m": 0.6, "half_width_m": 0.5, "place_m": 0.5},
         "behaviours": online_learner.AFFORDANCE_OF, "session_seeds": {"views": 1, "behaviours": 2}, "seeds": ""}
 
 

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 
 import pytest
 
 _exit_status: list[int] = []
+
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    # A run started in the background without job control (``cmd &`` in a script, nohup) inherits SIGINT
+    # ignored, and so would every process it starts: the interrupt tests, which send SIGINT as a terminal's
+    # Ctrl-C does, would then test nothing. A handler (not SIG_IGN) becomes the default disposition in children.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:

@@ -638,7 +638,9 @@ def _vocabulary_provenance(stored: bool) -> dict[str, Any] | None:
 
 def _extract_all(executor: Any, feature_table: Any, cache: str) -> None:
     """Every picture's descriptors into the on-disk ``cache``, once, shared by the executor's workers."""
-    tasks = [{"cache": cache, "image": image} for image in feature_table.table.column("image_jpeg").to_pylist()]
+    from learners.hermans2011_vision import pictures
+
+    tasks = [{"cache": cache, "image": image} for image in pictures(feature_table)]
     executor.map_in_order(_extract_one, tasks, "learn hermans2011 descriptors", "image",
                           lambda i: f"{PROTOCOL} descriptors of {feature_table.sample_ids[i]}")
 
@@ -677,8 +679,9 @@ def _data(source: dict[str, Any]) -> dict[str, Any]:
             raise RuntimeError(f"{source['table']} changed during the run")
         data = _arrays(feature_table)
         if source["cache"] is not None:
-            data["descriptors"] = _descriptors(feature_table.table.column("image_jpeg").to_pylist(),
-                                               Path(source["cache"]))
+            from learners.hermans2011_vision import pictures
+
+            data["descriptors"] = _descriptors(pictures(feature_table), Path(source["cache"]))
         _LOADED.clear()
         _LOADED[key] = data
     return _LOADED[key]
@@ -939,10 +942,11 @@ def check_table(feature_table: Any) -> None:
                                    f"({'missing or negative values' if bad else 'not summing to 1'}); {PROTOCOL} "
                                    "needs every view of every image")
     if not stored:
-        images = feature_table.table.column("image_jpeg").to_pylist()
-        unreadable = sum(not (image or b"").startswith(b"\xff\xd8\xff") for image in images)
+        from learners.hermans2011_vision import PICTURE_COLUMN, pictures
+
+        unreadable = sum(not (image or b"").startswith(b"\xff\xd8\xff") for image in pictures(feature_table))
         if unreadable:
-            raise ValidationFailed(f"{where}: {unreadable} rows without a JPEG picture in image_jpeg; "
+            raise ValidationFailed(f"{where}: {unreadable} rows without a JPEG picture in {PICTURE_COLUMN}; "
                                    f"{PROTOCOL} learns its texton and SIFT vocabularies from every image")
     for name in (*ATTRIBUTES, *AFFORDANCES):
         missing = feature_table.table.column(name).null_count

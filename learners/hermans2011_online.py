@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow as pa
 
 from afford_data.errors import InputError
 from learners.hermans2011 import (
@@ -45,6 +44,7 @@ from learners.hermans2011 import (
     _descriptors,
     _fold_data,
 )
+from learners.hermans2011_vision import pictures
 
 __all__ = ["CHOOSERS", "FIGURE", "SECTION", "TITLES", "CleanupModel", "choose", "fit", "pick", "results",
            "section", "write_figures"]
@@ -84,7 +84,7 @@ def fit(*, dataset: Path, quick: bool = False, seed: int = 0) -> CleanupModel:
     if "colour" not in data:
         raise InputError(f"{dataset}: the online clean-up needs the dataset's pictures (a converted images "
                          "table), not stored histograms")
-    return CleanupModel(data={**data, "descriptors": _descriptors(_pictures(table), None)}, seed=seed,
+    return CleanupModel(data={**data, "descriptors": _descriptors(pictures(table), None)}, seed=seed,
                         rows=len(table))
 
 
@@ -93,7 +93,7 @@ def choose(model: CleanupModel, table: Any) -> list[dict[str, Any]]:
     (``action``), direct perception's, and the choice from the row's true affordances, each by :func:`pick`."""
     new = _arrays(table)
     train = np.arange(model.rows)
-    data = {"descriptors": [*model.data["descriptors"], *_descriptors(_pictures(table), None)],
+    data = {"descriptors": [*model.data["descriptors"], *_descriptors(pictures(table), None)],
             "colour": np.vstack([model.data["colour"], new["colour"]])}
     X = _fold_data(data, train, model.seed)["X"]  # vocabularies on the dataset's pictures only
     seeds = np.random.SeedSequence([model.seed, 2]).generate_state(2)
@@ -197,14 +197,6 @@ def section(online: Mapping[str, Any]) -> str:
 def write_figures(report: Path, online: Mapping[str, Any]) -> None:
     """The per-category success bar chart of ``online`` under the ``report`` directory."""
     _figure(Path(report) / FIGURE, online["online"]["per_category"], online["metrics"])
-
-
-def _pictures(table: Any) -> list[bytes]:
-    """The encoded pictures of an images table: its schema's one binary column (``HERMANS2011_IMAGES``)."""
-    from afford_data.schemas import HERMANS2011_IMAGES
-
-    (column,) = (name for name, kind in HERMANS2011_IMAGES.factors.items() if kind == pa.binary())
-    return table.table.column(column).to_pylist()
 
 
 def _named(values: Sequence[int]) -> dict[str, bool]:

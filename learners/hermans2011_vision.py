@@ -34,6 +34,8 @@ from threadpoolctl import threadpool_limits
 
 from afford_data.provenance import write_atomic
 
+PICTURE_COLUMN = "image_jpeg"
+"""The column of a converted table (``afford_data.schemas.HERMANS2011_IMAGES``) holding each row's picture."""
 N_TEXTONS = 256
 N_SIFT_WORDS = 512
 LM_SUPPORT = 49
@@ -443,6 +445,11 @@ def fold_histograms(images: Sequence[ImageDescriptors], train: Sequence[int] | n
     return {"texton": histograms[:, :vocabulary.n_textons], "sift": histograms[:, vocabulary.n_textons:]}
 
 
+def pictures(feature_table: Any) -> list[bytes]:
+    """Each row's encoded picture (its :data:`PICTURE_COLUMN`) of a converted table."""
+    return feature_table.table.column(PICTURE_COLUMN).to_pylist()
+
+
 def split_views(feature_table: Any, train: Sequence[int] | np.ndarray, random_state: Any = None,
                 cache: DescriptorCache | None = None, vocabulary: VisualVocabulary | None = None
                 ) -> dict[str, np.ndarray]:
@@ -452,6 +459,6 @@ def split_views(feature_table: Any, train: Sequence[int] | np.ndarray, random_st
     place of a table's stored texton and SIFT views; pass one ``cache`` for all folds so each picture's
     descriptors are extracted once."""
     cache = cache or DescriptorCache()
-    images = cache.many(feature_table.table.column("image_jpeg").to_pylist())
+    images = cache.many(pictures(feature_table))
     histograms = fold_histograms(images, train, random_state, vocabulary)
     return {"texton": histograms["texton"], "colour": feature_table.view("colour"), "sift": histograms["sift"]}

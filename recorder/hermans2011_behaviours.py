@@ -13,9 +13,8 @@ the paddles' middle is (:data:`GRASP_X`). The behaviours and their success crite
 - ``push`` (lift down, paddles open, :data:`PUSH_SPEED`): the back plate drives :data:`PUSH_TRAVEL_M` past
   the object's centre; pushable if the object moved with the bumper (when the base stopped, the object had
   gone at most :data:`KEPT_M` since it last touched the robot: a ball knocked away rolling is shoved, not
-  pushed), moved
-  on at least :data:`PUSHED_M` along the drive, stayed within the base's half width across it, and did not
-  topple: its centre's height changed by less than :data:`TOPPLED_FRACTION` of its height.
+  pushed), moved on at least :data:`PUSHED_M` along the drive, stayed within the base's half width across it,
+  and did not topple: its centre's height changed by less than :data:`TOPPLED_FRACTION` of its height.
 - ``shove`` (push-roll: lift down, open, :data:`SHOVE_SPEED`): the base drives until the back plate is
   :data:`SHOVE_FOLLOW_M` past the object's near face, then brakes; rollable if, :data:`SHOVE_WATCH_S` later,
   the object had travelled at least :data:`ROLLED_M` since it last touched the robot, without toppling.
@@ -389,8 +388,9 @@ class Trying(Episode):
         return m
 
 
-class _Quiet:
-    """An observer that records nothing (:func:`try_behaviour`)."""
+class Quiet:
+    """An observer that records nothing (:func:`try_behaviour`, and the clean-up attempts of
+    :mod:`recorder.hermans2011_online`)."""
 
     def event(self, episode: Any, phase: str) -> None: ...
 
@@ -401,7 +401,7 @@ def try_behaviour(instance_id: str, behaviour: str, approach_deg: float, draw: T
     """Try ``behaviour`` on ``instance_id`` from ``approach_deg`` in the situation ``draw`` (None: nominal;
     physics only, nothing recorded); the criteria are in the module docstring."""
     trying = Trying(instance_id, behaviour, approach_deg, draw)
-    trying.run(_Quiet())
+    trying.run(Quiet())
     assert trying.outcome is not None
     return trying.outcome
 

@@ -64,6 +64,7 @@ from recorder.hermans2011_behaviours import (
     SHOVE_FOLLOW_M,
     SHOVE_SPEED,
     TIPPED_DEG,
+    Quiet,
     Trying,
     attempt_draw,
 )
@@ -155,7 +156,7 @@ def clean_up(instance_id: str, behaviour: str, approach_deg: float, draw: TrialD
     the situation ``draw`` (None: nominal) drawn at ``level``, the region's boundary ``distance_m`` ahead; its
     measures, with ``success`` (module docstring). Physics only, nothing recorded."""
     cleaning = CleanUp(instance_id, behaviour, approach_deg, draw, level=level, distance_m=distance_m)
-    cleaning.run(_Quiet())
+    cleaning.run(Quiet())
     assert cleaning.outcome is not None
     return {"success": cleaning.outcome.success, **cleaning.outcome.measures}
 
@@ -220,14 +221,6 @@ class CleanUp(Trying):
         self._for(hermans2011.LIFT_TRAVEL / hermans2011.LIFT_SPEED + AFTER_S / 2, observer)
         self.robot.grip(lift=0.0, close=0.0)
         self._for(GRIP_S, observer)
-
-
-class _Quiet:
-    """An observer that records nothing."""
-
-    def event(self, episode: Any, phase: str) -> None: ...
-
-    def stepped(self, episode: Any) -> None: ...
 
 
 def _rig_options(rig: Mapping[str, Any]) -> dict[str, Any]:

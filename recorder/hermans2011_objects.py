@@ -8,9 +8,10 @@ two-piece upper; a mug a cylinder with a handle of five segments; a towel a stac
 layers. The object frame has its origin on the floor under the centre of the instance's footprint, z up as it
 rests, so the measured height is the largest z and the width the longer side of the footprint (the paper's
 "diameter of its footprint"). The instance's weight is drawn from its kind's real range (books: from a bound
-book's density, towels: from the cloth's weight per area) and spread over the colliding parts in proportion to
-material density × volume. Each part's material gives it a procedural texture (wood grain, cloth weave, paper
-fibres, glossy plastic, speckled rubber, brushed metal, glazed ceramic), seeded and baked with its colour.
+book's density, towels: from the cloth's weight per area; a bottle's or pitcher's contents, water filling a drawn
+share of its capacity, add theirs) and spread over the colliding parts in proportion to material density ×
+volume. Each part's material gives it a procedural texture (wood grain, cloth weave, paper fibres, glossy
+plastic, speckled rubber, brushed metal, glazed ceramic), seeded and baked with its colour.
 
 The library is a pure function of :data:`LIBRARY_SEED` and the YAML: every session sees the same objects.
 """
@@ -31,6 +32,8 @@ import yaml
 from afford_data.errors import InputError
 
 LIBRARY_SEED = 2011
+WATER_DENSITY = 1000.0
+"""kg/m³, for a container's contents (``fill`` in ``categories.yaml``)."""
 COLOURS = ("blue", "red", "yellow", "purple", "green", "orange", "black", "white", "gray")
 SHAPES = ("2D-boxy", "3D-boxy", "cylindrical", "spherical")
 MATERIALS = ("cloth", "ceramic", "metal", "paper", "plastic", "rubber", "wood")
@@ -86,6 +89,8 @@ class Instance:
     weight_kg: float
     parts: tuple[Part, ...]
     seed: int
+    fill: float = 0.0
+    """The share of a container's capacity filled with water (its weight is in ``weight_kg``)."""
 
     @property
     def colliding(self) -> tuple[Part, ...]:
@@ -211,6 +216,8 @@ def _instance(instance_id: str, category: str, shape: tuple[str, ...], kind: str
     parts, weight = GEOMETRIES[geometry](spec, rng, part_materials, list(zip(names, shades, strict=True)))
     if weight is None:
         weight = float(rng.uniform(*spec["weight"]))
+    fill = float(rng.uniform(*spec["fill"])) if "fill" in spec else 0.0
+    weight += fill * WATER_DENSITY * _capacity(parts)
     points = np.concatenate([p.points for p in parts])
     shift = np.array([*(points[:, :2].min(axis=0) + points[:, :2].max(axis=0)) / 2, points[:, 2].min()])
     parts = [replace(p, points=p.points - shift) for p in parts]  # the origin under the footprint's centre
@@ -219,7 +226,12 @@ def _instance(instance_id: str, category: str, shape: tuple[str, ...], kind: str
     return Instance(id=instance_id, category=category, kind=kind, shape=shape,
                     colours=tuple(c for c in COLOURS if c in labelled),
                     materials=tuple(m for m in MATERIALS if m in used), weight_kg=float(weight),
-                    parts=tuple(parts), seed=seed)
+                    parts=tuple(parts), seed=seed, fill=fill)
+
+
+def _capacity(parts: list[Part]) -> float:
+    """A container's capacity (m³): its body's hull, the walls' thickness neglected."""
+    return sum(_volume(p) for p in parts if p.name == "body")
 
 
 Colour = tuple[str, tuple[float, float, float]]

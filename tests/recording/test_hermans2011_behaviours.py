@@ -53,6 +53,25 @@ def test_a_heavy_wide_box_is_pushed_but_cannot_be_grasped_or_lifted() -> None:
     assert not lifted.success and not lifted.measures["centre_between_paddles"]
 
 
+def test_a_bottle_full_of_water_slips_from_the_paddles_where_a_nearly_empty_one_is_lifted() -> None:
+    bottles = [i for i in objects.by_category()["container"] if i.kind == "bottle"]
+    light = min(bottles, key=lambda i: i.weight_kg)
+    full = max(bottles, key=lambda i: i.fill)
+    assert light.fill < 0.6 < 0.9 < full.fill and full.weight_kg > 1.0 > 0.5 > light.weight_kg
+    assert behaviours.try_behaviour(light.id, "lift", 0.0).success
+    slipped = behaviours.try_behaviour(full.id, "lift", 0.0)
+    assert slipped.measures["grasped"] and not slipped.success
+    assert slipped.measures["lowest_rise_m"] < behaviours.LIFTED_M / 3
+
+
+def test_a_childs_shoe_fits_between_the_paddles_from_the_side_where_an_adults_does_not() -> None:
+    shoes = objects.by_category()["shoe"]
+    child = next(i for i in shoes if i.kind == "child_shoe" and i.width_cm < hermans2011.GRIPPER_OPENING * 100 - 2)
+    adult = next(i for i in shoes if i.kind == "sneaker")
+    assert behaviours.try_behaviour(child.id, "grasp", 90.0).success
+    assert not behaviours.try_behaviour(adult.id, "grasp", 90.0).success
+
+
 def test_an_attempt_is_the_same_every_time() -> None:
     first, again = (behaviours.try_behaviour("shoe_01", "drag", 90.0) for _ in range(2))
     assert first == again

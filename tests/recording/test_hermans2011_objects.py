@@ -55,10 +55,17 @@ def test_sizes_and_weights_lie_in_each_kinds_real_range() -> None:
     for instance in objects.library():
         spec, a = kind_spec(instance), instance.attributes()
         height, width, weight = a["height_cm"] / 100, a["width_cm"] / 100, a["weight_kg"]
+        contents = instance.fill * objects.WATER_DENSITY * objects._capacity(list(instance.parts))
         if "weight" in spec:
             low, high = spec["weight"]
-            assert low - 5e-4 <= weight <= high + 5e-4, instance.id
-        assert 0.01 < weight < 3.0, instance.id
+            assert low - 5e-4 <= weight - contents <= high + 5e-4, instance.id
+        assert 0.01 < weight < 5.0, instance.id
+        if "fill" in spec:
+            assert spec["fill"][0] <= instance.fill <= spec["fill"][1], instance.id
+            if spec["geometry"] == "bottle":  # a full 2 L bottle weighs about 2 kg, a full 0.5 L one 0.5 kg
+                assert contents <= 2.2, instance.id
+        else:
+            assert instance.fill == 0.0 and contents == 0.0, instance.id
         geometry = spec["geometry"]
         if geometry == "ball":
             assert spec["diameter"][0] - 1e-4 <= height <= spec["diameter"][1] + 1e-4

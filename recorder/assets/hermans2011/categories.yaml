@@ -6,7 +6,8 @@
 # Each kind: geometry (the generator in recorder/hermans2011_objects.py), its dimension ranges, the weight
 # range (the instance's mass, spread over its parts in proportion to material density x volume), the
 # material of each part, the colour sets an instance picks one of (names of `colours`), and `source` for the
-# ranges (or "assumed"); `pattern` paints a second colour on a one-part object (patches, seams or band). Instances cycle through the kinds in order; the rest is drawn from the ranges.
+# ranges (or "assumed"); `fill` (containers) draws the share of the capacity filled with water, whose
+# weight adds to the empty container's; `pattern` paints a second colour on a one-part object (patches, seams or band). Instances cycle through the kinds in order; the rest is drawn from the ranges.
 
 colours:
   # sRGB base colours of the paper's nine colour attributes; an instance's shade varies around them.
@@ -134,26 +135,29 @@ categories:
         diameter: [0.060, 0.110]
         height: [0.200, 0.330]
         weight: [0.020, 0.055]
+        fill: [0.0, 1.0]  # the share of its capacity filled with water: the weight range is the empty bottle's
         materials: {body: plastic, cap: plastic}
         colours: [[blue], [green], [white], [orange], [blue, white]]
-        source: "assumed (empty PET bottles, 0.5 L 6.5x20 cm 20 g to 2 L 11x31 cm 50 g)"
+        source: "assumed (PET bottles, 0.5 L 6.5x20 cm 20 g to 2 L 11x31 cm 50 g empty; found anywhere from empty to full)"
       metal_bottle:
         geometry: bottle
         diameter: [0.065, 0.080]
         height: [0.220, 0.280]
         weight: [0.10, 0.20]
+        fill: [0.0, 1.0]
         materials: {body: metal, cap: plastic}
         colours: [[gray], [red], [blue], [gray, black]]
-        source: "assumed (empty aluminium drinking bottles, 0.5-0.75 L)"
+        source: "assumed (aluminium drinking bottles, 0.5-0.75 L, 100-200 g empty; empty to full)"
       pitcher:
         geometry: pitcher
         diameter: [0.100, 0.150]
         height: [0.180, 0.260]
         weight: [0.25, 1.20]
+        fill: [0.0, 1.0]
         materials: {body: plastic, handle: plastic}
         alternatives: {body: [plastic, ceramic, metal]}  # body and handle share the drawn material
         colours: [[white], [blue], [green], [orange], [gray], [red]]
-        source: "assumed (1-2 L jugs: plastic 250 g, stoneware or steel up to 1.2 kg)"
+        source: "assumed (1-2 L jugs: plastic 250 g, stoneware or steel up to 1.2 kg empty; empty to full)"
   shoe:
     count: 9
     images: 65
@@ -169,6 +173,16 @@ categories:
         materials: {sole: rubber, heel: rubber, upper: cloth}
         colours: [[white], [black, white], [blue, white], [red, white], [gray, white], [green, white]]
         source: "assumed (foot lengths of EU sizes 37-47, 23.5-30 cm, plus 1 cm; one running shoe 250-450 g)"
+      child_shoe:
+        geometry: shoe
+        length: [0.16, 0.22]
+        width: [0.060, 0.085]
+        upper_height: [0.050, 0.075]
+        heel: [0.008, 0.015]
+        weight: [0.12, 0.25]
+        materials: {sole: rubber, heel: rubber, upper: cloth}
+        colours: [[red], [blue], [yellow], [green], [purple, white], [orange, white]]
+        source: "assumed (children's EU sizes 24-33: foot length 15-21 cm, plus 1 cm; 120-250 g a shoe)"
       rain_boot:
         geometry: shoe
         length: [0.23, 0.30]

@@ -49,9 +49,11 @@ sample ~3. So a full run on 375 images is ~1 h of CPU, ~30 min on 2 workers. Bot
 ``results.json`` → ``provenance`` → ``vocabulary``. ``workers`` processes share the folds and the extraction
 (``bench/bench_hermans2011_learn.py``); results do not depend on it.
 
-Assumptions where the paper is silent (all parameters): C = 1 (SVM-light's default, 1 / mean K(x, x), for a
-kernel with K(x, x) = 1; ``log2_C`` with several values chooses C by cross-validation instead), SVR
-ε = 0.1, k = 5 distance-weighted neighbours, training sizes in steps of 10.
+Assumptions where the paper is silent (all parameters): each SVM's C is chosen by 3-fold cross-validation on
+its training part over :data:`LOG2_C_GRID` (2^-2 … 2^8); SVR ε = 0.1, k = 5 distance-weighted neighbours,
+training sizes in steps of 10. The paper names SVM-light and no C; SVM-light's default (C = 1 / mean K(x, x),
+1 for this kernel) held the SVMs near the majority class on our data, so the full run also fits every SVM
+method at ``log2_C=(0,)`` at the largest training size and reports both (``C = 1`` rows of the report).
 """
 
 from __future__ import annotations
@@ -98,6 +100,10 @@ METHODS = {"attribute": "Attribute", "dp": "DP", "ca_full": "CA-full", "ca_chain
 TRAIN_SIZES = tuple(range(10, 261, 10))  # paper §VI-B: 10 … 260 of 375, the rest tests
 N_REPEATS = 5
 NOVEL_TRAIN_SIZE = 300  # paper Fig. 10
+LOG2_C_GRID = (-2.0, 0.0, 2.0, 4.0, 6.0, 8.0)
+"""Every SVM's C is chosen from 2^these by cross-validation (the paper names none; module docstring)."""
+SVM_LIGHT_C = (0.0,)
+"""SVM-light's default C (1 / mean K(x, x) = 1 here), the sensitivity check's fixed value."""
 LEARNING_CURVE_SPLIT, NOVEL_SPLIT = "train-sizes", "leave-one-category-out"
 GROUP_COLUMN = "category"
 # Fig. 8 (SVM, training size 260), percent → fraction; TOTAL as printed (it is not the mean of the rows).
@@ -252,7 +258,7 @@ class AttributePredictor(_KernelMethod):
     """
 
     def __init__(self, channel_sizes: Sequence[int] = CHANNEL_SIZES, method: Method = "svm",
-                 log2_C: Sequence[float] = (0.0,), C_regression: float = 1.0, epsilon: float = 0.1,
+                 log2_C: Sequence[float] = LOG2_C_GRID, C_regression: float = 1.0, epsilon: float = 0.1,
                  n_continuous: int = 3, cv: int = 3, n_neighbors: int = 5, random_state: Any = None) -> None:
         self.channel_sizes = channel_sizes
         self.method = method
@@ -323,7 +329,7 @@ class AttributeAffordanceClassifier(_KernelMethod):
     """
 
     def __init__(self, channel_sizes: Sequence[int] = CHANNEL_SIZES, method: Method = "svm",
-                 log2_C: Sequence[float] = (0.0,), C_regression: float = 1.0, epsilon: float = 0.1,
+                 log2_C: Sequence[float] = LOG2_C_GRID, C_regression: float = 1.0, epsilon: float = 0.1,
                  n_continuous: int = 3, cv: int = 3, n_neighbors: int = 5, random_state: Any = None) -> None:
         self.channel_sizes = channel_sizes
         self.method = method
@@ -380,7 +386,7 @@ class DirectPerceptionClassifier(_KernelMethod):
     """
 
     def __init__(self, channel_sizes: Sequence[int] = CHANNEL_SIZES, method: Method = "svm",
-                 log2_C: Sequence[float] = (0.0,), cv: int = 3, n_neighbors: int = 5,
+                 log2_C: Sequence[float] = LOG2_C_GRID, cv: int = 3, n_neighbors: int = 5,
                  random_state: Any = None) -> None:
         self.channel_sizes = channel_sizes
         self.method = method
@@ -427,7 +433,7 @@ class CategoryAffordanceClassifier(_KernelMethod):
     """
 
     def __init__(self, model: Literal["full", "chain"] = "full", channel_sizes: Sequence[int] = CHANNEL_SIZES,
-                 method: Method = "svm", log2_C: Sequence[float] = (0.0,), cv: int = 3, n_neighbors: int = 5,
+                 method: Method = "svm", log2_C: Sequence[float] = LOG2_C_GRID, cv: int = 3, n_neighbors: int = 5,
                  random_state: Any = None) -> None:
         self.model = model
         self.channel_sizes = channel_sizes
@@ -661,7 +667,8 @@ def _run_fold(task: dict[str, Any]) -> dict[str, Any]:
         if task["kind"] == "novel":
             record["held_out"] = str(data["categories"][test[0]])
         record |= {"n_train": len(train), "n_test": len(test),
-                   **(_curve_fold if task["kind"] == "curve" else _novel_fold)(data, train, test, seed)}
+                   **(_curve_fold(data, train, test, seed, sensitivity=task["baselines"]) if task["kind"] == "curve"
+                      else _novel_fold(data, train, test, seed))}
         if task["baselines"]:
             record["baselines"], record["stumps"] = _baseline_fold(data, train, test,
                                                                    affordances_only=task["kind"] == "novel")
@@ -769,9 +776,12 @@ def _edges(*models: _KernelMethod) -> list[str]:
     return ["C"] if sum(model.n_grid_edges_ for model in models) else []
 
 
-def _curve_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, seed: int) -> dict[str, Any]:
+def _curve_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, seed: int, *,
+                sensitivity: bool = False) -> dict[str, Any]:
     """One learning-curve fold: every method with SVMs and with kNN, per-affordance accuracy, attribute errors
-    and category accuracy. All models share the fold's χ² distances (computed once, as each would)."""
+    and category accuracy, and the C each direct-perception SVM chose. All models share the fold's χ²
+    distances (computed once, as each would). With ``sensitivity`` the four SVM methods are fitted again at
+    SVM-light's C = 1 (``accuracy_c1``)."""
     A, Y, categories = data["A"], data["Y"], data["categories"]
     kernel, D_train, D_test = _fold_distances(data, train, test)
     rng = np.random.RandomState(seed)
@@ -779,6 +789,7 @@ def _curve_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, seed:
     attribute_error: dict[str, dict[str, float]] = {}
     category_accuracy: dict[str, float] = {}
     models: list[_KernelMethod] = []
+    chosen: list[float | None] = []
     for method in ("svm", "knn"):
         prefix = "" if method == "svm" else "knn_"
         seeds = rng.randint(np.iinfo(np.int32).max, size=4)
@@ -802,8 +813,33 @@ def _curve_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, seed:
             models.append(fitted)
         category_accuracy[method] = float(np.mean(fitted._predict_category_distances(D_test) == categories[test]))
         models += [attribute, dp]
-    return {"accuracy": accuracy, "attribute_error": attribute_error, "category_accuracy": category_accuracy,
-            "svm_edge": _edges(*models)}
+        if method == "svm":
+            chosen = [float(np.log2(e.C)) if isinstance(e, SVC) else None for e in dp.estimators_]
+    record = {"accuracy": accuracy, "attribute_error": attribute_error, "category_accuracy": category_accuracy,
+              "svm_edge": _edges(*models), "dp_log2_C": chosen}
+    if sensitivity:
+        record["accuracy_c1"] = _fixed_C_accuracy(data, kernel, D_train, D_test, train, test, rng)
+    return record
+
+
+def _fixed_C_accuracy(data: dict[str, Any], kernel: MultichannelChi2Kernel, D_train: np.ndarray,
+                      D_test: np.ndarray, train: np.ndarray, test: np.ndarray,
+                      rng: np.random.RandomState) -> dict[str, list[float]]:
+    """Per-affordance accuracy of the four SVM methods with C fixed at SVM-light's default (:data:`SVM_LIGHT_C`)."""
+    A, Y, categories = data["A"], data["Y"], data["categories"]
+    seeds = rng.randint(np.iinfo(np.int32).max, size=4)
+    attribute = AttributeAffordanceClassifier(log2_C=SVM_LIGHT_C, random_state=seeds[0])._fit_distances(
+        kernel, D_train, Y[train], A[train])
+    predicted = attribute.attribute_predictor_._predict_distances(D_test)
+    accuracy = {"attribute": _accuracy(attribute.predict_from_attributes(predicted), Y[test])}
+    dp = DirectPerceptionClassifier(log2_C=SVM_LIGHT_C, random_state=seeds[1])._fit_distances(kernel, D_train,
+                                                                                                Y[train])
+    accuracy["dp"] = _accuracy(dp._predict_distances(D_test), Y[test])
+    for model, model_seed in (("full", seeds[2]), ("chain", seeds[3])):
+        fitted = CategoryAffordanceClassifier(model, log2_C=SVM_LIGHT_C, random_state=model_seed)._fit_distances(
+            kernel, D_train, Y[train], categories[train])
+        accuracy[f"ca_{model}"] = _accuracy(fitted._predict_distances(D_test), Y[test])
+    return accuracy
 
 
 def _fold_distances(data: dict[str, Any], train: np.ndarray, test: np.ndarray
@@ -878,6 +914,8 @@ def _metrics(largest: list[dict[str, Any]], novel: list[dict[str, Any]]
                 for name, value in zip(AFFORDANCES, per_affordance, strict=True):
                     add(f"{variant}_{name}", value, fold["baselines"][name])
             add(f"{variant}_total", np.mean(per_affordance), mean_of(fold, AFFORDANCES))
+        for variant, per_affordance in fold.get("accuracy_c1", {}).items():
+            add(f"c1_{variant}_total", np.mean(per_affordance), mean_of(fold, AFFORDANCES))
         for method in ("svm", "knn"):
             add(f"category_accuracy_{method}", fold["category_accuracy"][method], fold["baselines"]["category"])
             errors = fold["attribute_error"][method]
@@ -1097,6 +1135,7 @@ def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
         "k-NN (the paper's alternative; it reports that SVMs did better): "
         + ", ".join(f"{t} {ours(f'knn_{m}_total')}" for m, t in METHODS.items())
         + f". Affordance SVMs on ground-truth attributes (Fig. 9): {ours('ground_truth_attribute_total')}.", "",
+        *_c_sensitivity(results, ours),
         "## Fig. 10: novel categories, SVM, the other five categories train", "",
         "| held out | Att paper | Att ours | DP paper | DP ours | majority | 1-NN | stump |",
         "|---|---|---|---|---|---|---|---|",
@@ -1132,3 +1171,25 @@ def _report(results: dict[str, Any], figures: dict[str, str]) -> str:
         f"- seed {config['seed']}, quick {config['quick']}; parameters in `results.json` → `config`", "",
     ]
     return "\n".join(lines)
+
+
+def _c_sensitivity(results: dict[str, Any], ours: Any) -> list[str]:
+    """The report's section on the SVMs' C: each method's total with C chosen by cross-validation (the default)
+    beside SVM-light's C = 1, and the C the direct-perception SVMs chose."""
+    metrics, largest = results["metrics"], results["config"]["largest_train_size"]
+    if "c1_dp_total" not in metrics:
+        return []
+    chosen = [c for fold in results["folds"]["learning_curve"] if fold["n_train"] == largest
+              for c in fold["dp_log2_C"] if c is not None]
+    lines = [f"## The SVMs' C, training size {largest}", "",
+             "The paper names SVM-light and no C. Ours is chosen per SVM by 3-fold cross-validation over 2^"
+             f"{LOG2_C_GRID[0]:g} … 2^{LOG2_C_GRID[-1]:g}; beside it, every SVM at SVM-light's default C = 1.", "",
+             "| method | paper | C by cross-validation | C = 1 |", "|---|---|---|---|"]
+    lines += [f"| {title} | {100 * PAPER[f'{m}_total']:.2f} | {ours(f'{m}_total')} | {ours(f'c1_{m}_total')} |"
+              for m, title in METHODS.items()]
+    if chosen:
+        values, counts = np.unique(chosen, return_counts=True)
+        lines += ["", "The C the direct-perception SVMs chose (log2 C: how many of the "
+                  f"{len(chosen)} SVMs): " + ", ".join(f"{v:g}: {n}" for v, n in zip(values, counts, strict=True))
+                  + "."]
+    return [*lines, ""]

@@ -273,9 +273,11 @@ def quick_run(tmp_path_factory: pytest.TempPathFactory, dataset: Path) -> tuple[
 
 def test_quick_experiment_writes_every_metric_and_baseline(quick_run: tuple[Path, dict]) -> None:
     out, results = quick_run
-    assert results["protocol"] == "hermans2011" and list(results["metrics"]) == list(hermans2011.PAPER)
+    fixed_c = [f"c1_{method}_total" for method in hermans2011.METHODS]
+    assert results["protocol"] == "hermans2011"
+    assert list(results["metrics"]) == [*hermans2011.PAPER, *sorted(fixed_c)]
     for name, metric in results["metrics"].items():
-        assert set(metric) == {"mean", "std", "paper", "folds"} and metric["paper"] == hermans2011.PAPER[name]
+        assert set(metric) == {"mean", "std", "paper", "folds"} and metric["paper"] == hermans2011.PAPER.get(name)
         assert set(results["baselines"][name]) in ({"majority", "1-NN", "stump"}, {"mean", "1-NN", "stump"})
         if "_mae_" not in name:
             assert 0.0 <= metric["mean"] <= 1.0
@@ -287,6 +289,14 @@ def test_quick_experiment_writes_every_metric_and_baseline(quick_run: tuple[Path
     assert json.loads((out / "results.json").read_text()) == results
     report = (out / "results.md").read_text()
     assert "Quick run" in report and "81.12" in report and "85.46" in report and "majority" in report
+    # C: chosen by cross-validation on the grid by default, SVM-light's C = 1 beside it at the largest size only
+    largest = [f for f in results["folds"]["learning_curve"] if f["n_train"] == 40]
+    smallest = [f for f in results["folds"]["learning_curve"] if f["n_train"] == 10]
+    assert all("accuracy_c1" in f for f in largest) and not any("accuracy_c1" in f for f in smallest)
+    chosen = {c for f in largest for c in f["dp_log2_C"] if c is not None}
+    assert chosen and chosen <= set(hermans2011.LOG2_C_GRID)
+    assert len(metrics["c1_dp_total"]["folds"]) == 2 and "C by cross-validation | C = 1" in report
+    assert results["config"]["learner"]["log2_C"] == list(hermans2011.LOG2_C_GRID)
     figures = sorted(p.name for p in (out / "figures").iterdir())
     assert figures == ["fig10_novel_category.png", "fig6_attribute_error.png", "fig7_affordance_error.png",
                        "fig8_per_affordance.png", "fig9_ground_truth_attributes.png"]

@@ -662,7 +662,7 @@ def _run_fold(task: dict[str, Any]) -> dict[str, Any]:
     fold (always with them)."""
     train, test, seed = task["train"], task["test"], task["seed"]
     with config_context(assume_finite=True, skip_parameter_validation=True):  # hundreds of small fits; checked
-        data = _fold_data(_data(task["source"]), train, seed)
+        data = fold_features(_data(task["source"]), train, seed)
         record = {"name": task["name"]}
         if task["kind"] == "novel":
             record["held_out"] = str(data["categories"][test[0]])
@@ -676,7 +676,7 @@ def _run_fold(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def _data(source: dict[str, Any]) -> dict[str, Any]:
-    """The arrays of the run's table (:func:`_arrays`), with an images table's bounded descriptors."""
+    """The arrays of the run's table (:func:`table_arrays`), with an images table's bounded descriptors."""
     key = (source["table"], source["sha256"])
     if key not in _LOADED:
         from afford_data.tables import read_table
@@ -684,19 +684,20 @@ def _data(source: dict[str, Any]) -> dict[str, Any]:
         feature_table = read_table(source["table"])
         if feature_table.sha256 != source["sha256"]:
             raise RuntimeError(f"{source['table']} changed during the run")
-        data = _arrays(feature_table)
+        data = table_arrays(feature_table)
         if source["cache"] is not None:
             from learners.hermans2011_vision import pictures
 
-            data["descriptors"] = _descriptors(pictures(feature_table), Path(source["cache"]))
+            data["descriptors"] = picture_descriptors(pictures(feature_table), Path(source["cache"]))
         _LOADED.clear()
         _LOADED[key] = data
     return _LOADED[key]
 
 
-def _descriptors(images: Sequence[bytes], cache: Path) -> list[Any]:
-    """Each picture's cached descriptors, each kind bounded to ``MAX_IMAGE_DESCRIPTORS`` evenly spaced ones.
-    One ``DescriptorCache`` per image: a shared one would hold every image's full descriptors in memory."""
+def picture_descriptors(images: Sequence[bytes], cache: Path | None) -> list[Any]:
+    """Each picture's descriptors (read from, or kept in, the cache directory ``cache``; None: computed), each
+    kind bounded to ``MAX_IMAGE_DESCRIPTORS`` evenly spaced ones. One ``DescriptorCache`` per image: a shared
+    one would hold every image's full descriptors in memory."""
     from learners.hermans2011_vision import DescriptorCache, ImageDescriptors
 
     def bounded(rows: np.ndarray) -> np.ndarray:
@@ -708,7 +709,7 @@ def _descriptors(images: Sequence[bytes], cache: Path) -> list[Any]:
     return [ImageDescriptors(bounded(d.texton), bounded(d.sift)) for d in found]
 
 
-def _fold_data(data: dict[str, Any], train: np.ndarray, seed: int) -> dict[str, Any]:
+def fold_features(data: dict[str, Any], train: np.ndarray, seed: int) -> dict[str, Any]:
     """``data`` with the fold's histograms ``X`` and their per-channel χ² distances: the table's own, or
     (images table) texton and SIFT from vocabularies fitted on the ``train`` rows beside the stored colour."""
     if "descriptors" not in data:
@@ -722,7 +723,7 @@ def _fold_data(data: dict[str, Any], train: np.ndarray, seed: int) -> dict[str, 
     return {**data, "X": X, "channels": chi2_channel_distances(X, CHANNEL_SIZES)}
 
 
-def _arrays(feature_table: Any) -> dict[str, Any]:
+def table_arrays(feature_table: Any) -> dict[str, Any]:
     """Attributes (binary first), affordances (0/1) and categories of every row; with stored views their
     histograms side by side and the per-channel χ² distances between all rows (computed once; each fold
     weights its slice), else the colour view (the rest is built per fold)."""

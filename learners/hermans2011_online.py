@@ -40,9 +40,9 @@ from learners.hermans2011 import (
     AFFORDANCES,
     AttributeAffordanceClassifier,
     DirectPerceptionClassifier,
-    _arrays,
-    _descriptors,
-    _fold_data,
+    fold_features,
+    picture_descriptors,
+    table_arrays,
 )
 from learners.hermans2011_vision import pictures
 
@@ -74,28 +74,30 @@ class CleanupModel:
     rows: int
 
 
-def fit(*, dataset: Path, quick: bool = False, seed: int = 0) -> CleanupModel:
+def fit(*, dataset: Path, quick: bool = False, seed: int = 0, cache: Path | None = None) -> CleanupModel:
     """The online model's training data: every picture of the dataset ``dataset`` (its ``features.parquet``,
-    a converted images table); ``quick`` changes nothing (the dataset is as small as it was recorded)."""
+    a converted images table); ``quick`` changes nothing (the dataset is as small as it was recorded);
+    ``cache``: a descriptor cache directory to read the pictures' descriptors from (a ``learn`` run's
+    ``descriptors/``; None: extracted again)."""
     from afford_data.tables import read_table
 
     table = read_table(Path(dataset) / "features.parquet")
-    data = _arrays(table)
+    data = table_arrays(table)
     if "colour" not in data:
         raise InputError(f"{dataset}: the online clean-up needs the dataset's pictures (a converted images "
                          "table), not stored histograms")
-    return CleanupModel(data={**data, "descriptors": _descriptors(pictures(table), None)}, seed=seed,
+    return CleanupModel(data={**data, "descriptors": picture_descriptors(pictures(table), cache)}, seed=seed,
                         rows=len(table))
 
 
 def choose(model: CleanupModel, table: Any) -> list[dict[str, Any]]:
     """Per row (picture) of the online ``table``: the attribute method's predicted affordances and its choice
     (``action``), direct perception's, and the choice from the row's true affordances, each by :func:`pick`."""
-    new = _arrays(table)
+    new = table_arrays(table)
     train = np.arange(model.rows)
-    data = {"descriptors": [*model.data["descriptors"], *_descriptors(pictures(table), None)],
+    data = {"descriptors": [*model.data["descriptors"], *picture_descriptors(pictures(table), None)],
             "colour": np.vstack([model.data["colour"], new["colour"]])}
-    X = _fold_data(data, train, model.seed)["X"]  # vocabularies on the dataset's pictures only
+    X = fold_features(data, train, model.seed)["X"]  # vocabularies on the dataset's pictures only
     seeds = np.random.SeedSequence([model.seed, 2]).generate_state(2)
     Y, A = model.data["Y"], model.data["A"]
     attribute = AttributeAffordanceClassifier(random_state=int(seeds[0])).fit(X[train], Y, A)

@@ -307,8 +307,9 @@ def extract(rgb: np.ndarray, params: FeatureParams = PARAMS) -> ImageDescriptors
                             dense_sift(gray, params.sift_step, params.sift_sizes))
 
 
-def decode_png(data: bytes) -> np.ndarray:
-    """An RGB (H, W, 3) uint8 image from PNG (or JPEG) bytes; ValueError when they are not an image."""
+def decode_picture(data: bytes) -> np.ndarray:
+    """An RGB (H, W, 3) uint8 image from a stored picture's JPEG (or PNG) bytes; ValueError when they are not
+    an image."""
     pixels = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
     if pixels is None:
         raise ValueError("not a PNG or JPEG image")
@@ -339,7 +340,7 @@ class DescriptorCache:
             except (OSError, ValueError, KeyError):
                 found = None  # an unreadable entry is computed again
         if found is None:
-            found = extract(decode_png(image), self.params)
+            found = extract(decode_picture(image), self.params)
             if path is not None:
                 buffer = io.BytesIO()
                 np.savez(buffer, texton=found.texton, sift=found.sift)

@@ -140,7 +140,7 @@ def test_each_picture_is_one_row_with_its_jpeg_lab_histogram_and_the_instance_la
         decoded = converter.decode_jpeg(stored)
         assert decoded.shape == picture.shape == (240, 384, 3)  # the recorded (quick) size
         assert np.sqrt(np.mean((decoded.astype(float) - picture) ** 2)) < 4  # q90: near the recorded frame
-        assert np.array_equal(features.decode_png(stored), decoded)  # what the learner's features start from
+        assert np.array_equal(features.decode_picture(stored), decoded)  # what the learner's features start from
         truth = instance.attributes()
         assert all(row[name] == (bool(value) if name.startswith(("shape_", "colour_", "material_")) else value)
                    for name, value in truth.items())

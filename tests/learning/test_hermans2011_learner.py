@@ -130,7 +130,7 @@ def fixed_git(monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.fixture(scope="module")
 def arrays(full_table: Path) -> dict[str, np.ndarray]:
-    return hermans2011._arrays(read_table(full_table))
+    return hermans2011.table_arrays(read_table(full_table))
 
 
 # --- the table contract -----------------------------------------------------------------------------------
@@ -433,7 +433,7 @@ def fold_X(path: Path, cache: Path, train: np.ndarray, seed: int = 5) -> np.ndar
     try:
         for image in table.table.column("image_jpeg").to_pylist():
             hermans2011._extract_one({"cache": str(cache), "image": image})
-        return hermans2011._fold_data(hermans2011._data(source), train, seed)["X"]
+        return hermans2011.fold_features(hermans2011._data(source), train, seed)["X"]
     finally:
         hermans2011._LOADED.clear()
 
@@ -537,3 +537,17 @@ def test_publish_takes_the_images_table(images_path: Path, tmp_path: Path) -> No
     assert sorted(p.name for p in (version / "splits").iterdir()) == ["leave-one-category-out.json",
                                                                        "train-sizes.json"]
     assert "`image_jpeg`" in (version / "README.md").read_text()
+
+
+def test_the_online_model_reads_a_learn_runs_descriptor_cache(images_path: Path, descriptor_cache: Path,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    from learners import hermans2011_online, hermans2011_vision
+
+    dataset = images_path.parent  # features.parquet, as a published dataset holds it
+    fold_X(images_path, descriptor_cache, np.arange(12))  # what learn leaves in its cache
+    extracted = hermans2011_online.fit(dataset=dataset)
+    monkeypatch.setattr(hermans2011_vision, "extract", lambda *args: pytest.fail("extracted again"))
+    cached = hermans2011_online.fit(dataset=dataset, cache=descriptor_cache)
+    assert cached.rows == extracted.rows == len(read_table(images_path))
+    for a, b in zip(cached.data["descriptors"], extracted.data["descriptors"], strict=True):
+        assert np.array_equal(a.texton, b.texton) and np.array_equal(a.sift, b.sift)

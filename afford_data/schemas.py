@@ -182,10 +182,16 @@ _HERMANS2011_BINARY = {  # section IV-B: shape, colour (not exclusive) and mater
 }
 _HERMANS2011_CONTINUOUS = {"height_cm": ("object height", "cm"), "width_cm": ("diameter of its footprint", "cm"),
                            "weight_kg": ("object weight", "kg")}
+HERMANS2011_BEHAVIOURS = {"push": "pushable", "shove": "rollable", "grasp": "graspable", "lift": "liftable",
+                          "drag": "dragable", "carry": "carryable", "traverse": "traversable"}
+"""hermans2011's seven behaviours (section VI-A) and the affordance each one's success shows: the ``action`` of a
+behaviour attempt's ``/afford/trial`` and the table's label it decides (recorder, converter and learner share it)."""
+HERMANS2011_CLEANUP = ("carry", "push", "drag", "shove")
+"""The behaviours of hermans2011's clean-up task (the closed loop's two halves), in the order the chooser
+prefers them (``learners.hermans2011_online``)."""
 _HERMANS2011_AFFORDANCES = {  # section VI-A: the behaviour tried, success = the affordance holds
-    "pushable": "push", "rollable": "shove (push-roll)", "graspable": "grasp", "liftable": "lift",
-    "dragable": "drag", "carryable": "carry", "traversable": "traverse (drive over)",
-}
+    affordance: {"shove": "shove (push-roll)", "traverse": "traverse (drive over)"}.get(behaviour, behaviour)
+    for behaviour, affordance in HERMANS2011_BEHAVIOURS.items()}
 
 HERMANS2011 = TableSchema(
     protocol="hermans2011",

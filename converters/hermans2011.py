@@ -61,7 +61,7 @@ import numpy as np
 
 from afford_data.errors import InputError
 from afford_data.reader import Bag, image_pixels
-from afford_data.schemas import HERMANS2011, HERMANS2011_IMAGES
+from afford_data.schemas import HERMANS2011, HERMANS2011_BEHAVIOURS, HERMANS2011_IMAGES
 from converters import pipeline
 
 PROTOCOL = "hermans2011"
@@ -72,9 +72,8 @@ TOPICS = {TRIAL: ("afford_msgs/msg/TrialEvent",),
           IMAGE: ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")}
 """The topics read in a trial and the message types each may carry (the first is the recorder's)."""
 REQUIRED_TOPICS = tuple(TOPICS)
-AFFORDANCE_LABELS = ("pushable", "rollable", "graspable", "liftable", "dragable", "carryable", "traversable")
-BEHAVIOURS = dict(zip(("push", "shove", "grasp", "lift", "drag", "carry", "traverse"), AFFORDANCE_LABELS,
-                      strict=True))
+BEHAVIOURS = HERMANS2011_BEHAVIOURS
+AFFORDANCE_LABELS = tuple(BEHAVIOURS.values())
 """The behaviour of each affordance's attempts (the ``action`` of ``/afford/trial``) and the affordance it tests."""
 ATTEMPT = "attempt"
 """The key of a behaviour attempt's label record (:func:`convert_trial`), which :func:`join` takes out."""

@@ -75,6 +75,7 @@ from sklearn.neighbors import KNeighborsClassifier, KNeighborsRegressor
 from sklearn.svm import SVC, SVR
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
+from afford_data.schemas import HERMANS2011_BEHAVIOURS
 from learners import baselines
 from learners.grid_search import edge_parameters, edge_summary, ovr_fit_predict
 from learners.inputs import load_table_and_splits
@@ -93,7 +94,7 @@ ATTRIBUTE_GROUPS = {"shape": tuple(f"shape_{s}" for s in SHAPES), "colour": tupl
 BINARY_ATTRIBUTES = tuple(name for group in ATTRIBUTE_GROUPS.values() for name in group)
 CONTINUOUS_ATTRIBUTES = ("height_cm", "width_cm", "weight_kg")
 ATTRIBUTES = (*BINARY_ATTRIBUTES, *CONTINUOUS_ATTRIBUTES)  # the continuous ones last (EuclideanHammingKernel)
-AFFORDANCES = ("pushable", "rollable", "graspable", "liftable", "dragable", "carryable", "traversable")
+AFFORDANCES = tuple(HERMANS2011_BEHAVIOURS.values())
 VIEWS = {"texton": 256, "colour": 432, "sift": 512}
 CHANNEL_SIZES = tuple(VIEWS.values())
 METHODS = {"attribute": "Attribute", "dp": "DP", "ca_full": "CA-full", "ca_chain": "CA-chain"}

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from afford_data.errors import InputError
+from afford_data.schemas import HERMANS2011_BEHAVIOURS, HERMANS2011_CLEANUP
 from learners.hermans2011 import (
     AFFORDANCES,
     AttributeAffordanceClassifier,
@@ -49,12 +50,12 @@ from learners.hermans2011_vision import pictures
 __all__ = ["CHOOSERS", "FIGURE", "SECTION", "TITLES", "CleanupModel", "choose", "fit", "pick", "results",
            "section", "write_figures"]
 
-PREFERENCE = ("carry", "push", "drag", "shove")
+PREFERENCE = HERMANS2011_CLEANUP
 """The clean-up behaviours in the order :func:`pick` prefers them (module docstring)."""
 FALLBACK = "push"
 """The behaviour :func:`pick` takes when no clean-up affordance is present."""
-AFFORDANCE_OF = {"carry": "carryable", "push": "pushable", "drag": "dragable", "shove": "rollable"}
-"""The affordance that says each clean-up behaviour can work (``recorder.hermans2011_online``'s)."""
+AFFORDANCE_OF = {behaviour: HERMANS2011_BEHAVIOURS[behaviour] for behaviour in PREFERENCE}
+"""The affordance that says each clean-up behaviour can work."""
 CHOOSERS = {"attribute": "Attribute (predicted attributes → affordances)", "dp": "Direct perception",
             "true": "True affordances (the same rule)", "random": "Random behaviour (expected)",
             "oracle": "Oracle (best behaviour known)"}

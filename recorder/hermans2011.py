@@ -62,6 +62,7 @@ import sapien
 from afford_data import messages
 from afford_data.errors import InputError
 from afford_data.executors import Executor
+from afford_data.schemas import HERMANS2011_BEHAVIOURS
 from afford_data.write_queue import RECORDING_QUEUE_SIZE
 from afford_data.writer import RecordingWriter
 from recorder import hermans2011_objects as objects
@@ -157,7 +158,7 @@ START_DISTANCE = 2.3
 """The robot starts this far from the object, short of the first viewpoint's bearing."""
 
 
-BEHAVIOURS = ("push", "shove", "grasp", "lift", "drag", "carry", "traverse")
+BEHAVIOURS = tuple(HERMANS2011_BEHAVIOURS)
 """The paper's seven behaviours (section VI-A), tried physically in a behaviour session
 (:mod:`recorder.hermans2011_behaviours`)."""
 BEHAVIOUR_VARIABILITY = "hermans2011_behaviours"

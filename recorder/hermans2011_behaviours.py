@@ -68,6 +68,7 @@ import numpy as np
 import sapien
 
 from afford_data.errors import InputError
+from afford_data.schemas import HERMANS2011_BEHAVIOURS
 from afford_data.write_queue import RECORDING_QUEUE_SIZE
 from afford_data.writer import RecordingWriter
 from recorder import hermans2011_objects as objects
@@ -92,9 +93,8 @@ from recorder.scene import Stage, StageSpec
 from recorder.session import TrialTask
 from recorder.variability import TrialDraw, load_model, stream
 
-AFFORDANCES = dict(zip(BEHAVIOURS, ("pushable", "rollable", "graspable", "liftable", "dragable", "carryable",
-                                    "traversable"), strict=True))
-"""The affordance each behaviour's success shows (the paper's Fig. 8 names)."""
+AFFORDANCES = HERMANS2011_BEHAVIOURS
+"""The affordance each behaviour's success shows (the paper's Fig. 8 names; the contract's)."""
 TIMESTEP = 1.0 / 120.0
 """Physics step (s): pinching needs a finer one than the viewing drive's 60 Hz."""
 PLATE_FRONT = BASE_SIZE[0] / 2 + 0.005 + BACK_PLATE_SIZE[0]

@@ -51,6 +51,7 @@ import numpy as np
 
 from afford_data.closed_loop import OnlinePlan
 from afford_data.errors import InputError
+from afford_data.schemas import HERMANS2011_CLEANUP
 from recorder import hermans2011
 from recorder.episode import Observer
 from recorder.hermans2011_behaviours import (
@@ -70,8 +71,8 @@ from recorder.hermans2011_behaviours import (
 )
 from recorder.variability import TrialDraw
 
-CLEANUP_BEHAVIOURS = ("carry", "push", "drag", "shove")
-"""The behaviours that can move an object into the region, in the order of preference of the learner's half."""
+CLEANUP_BEHAVIOURS = HERMANS2011_CLEANUP
+"""The behaviours that can move an object into the region (the contract's, shared with the learner's half)."""
 CLEANUP_AFFORDANCES = {behaviour: AFFORDANCES[behaviour] for behaviour in CLEANUP_BEHAVIOURS}
 """The affordance whose presence says each clean-up behaviour can work (carryable, pushable, dragable, rollable)."""
 REGION_DISTANCE_M, REGION_DEPTH_M, REGION_HALF_WIDTH_M = 0.4, 0.6, 0.5

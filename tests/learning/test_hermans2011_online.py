@@ -14,6 +14,7 @@ import pytest
 
 from afford_data import closed_loop, pipeline
 from afford_data.errors import InputError
+from afford_data.schemas import HERMANS2011_BEHAVIOURS, HERMANS2011_CLEANUP
 from afford_data.tables import FeatureTable, read_table
 from converters import hermans2011 as converter
 from learners import hermans2011_online as online_learner
@@ -71,8 +72,9 @@ def test_the_situation_of_a_picture_is_its_seeds_and_the_behaviour_rigs() -> Non
 
 
 def test_both_halves_name_the_same_behaviours_affordances_and_order() -> None:
-    assert online_recorder.CLEANUP_AFFORDANCES == online_learner.AFFORDANCE_OF
-    assert online_recorder.CLEANUP_BEHAVIOURS == online_learner.PREFERENCE
+    assert online_recorder.CLEANUP_AFFORDANCES == online_learner.AFFORDANCE_OF  # both from the contract
+    assert online_recorder.CLEANUP_BEHAVIOURS == online_learner.PREFERENCE == HERMANS2011_CLEANUP
+    assert set(HERMANS2011_CLEANUP) <= set(HERMANS2011_BEHAVIOURS) and len(set(HERMANS2011_CLEANUP)) == 4
     assert closed_loop.has_online_experiment("hermans2011")
     assert closed_loop.online_metrics("hermans2011") == {f"cleanup_{who}" for who in online_learner.CHOOSERS}
 

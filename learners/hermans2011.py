@@ -193,13 +193,22 @@ class _KernelMethod(BaseEstimator):
         if self.method == "knn":
             return _knn(KNeighborsClassifier, self.n_neighbors, len(y)).fit(K, y)
         C, edge = _choose_C(K, y, self.log2_C, self.cv, rng)
-        self.n_grid_edges_ += edge
-        return SVC(kernel="precomputed", C=C).fit(K, y)
+        svm = SVC(kernel="precomputed", C=C).fit(K, y)
+        self.n_grid_edges_ += edge and not _hard_margin([svm], C, self.log2_C)
+        return svm
 
 
 def _knn(kind: type, n_neighbors: int, n_train: int) -> BaseEstimator:
     """Distance-weighted kNN on a precomputed distance (k capped at the training size)."""
     return kind(n_neighbors=min(n_neighbors, n_train), weights="distance", metric="precomputed")
+
+
+def _hard_margin(svms: Sequence[Any], C: float, log2_C: Sequence[float]) -> bool:
+    """Whether C is the top of ``log2_C`` and every SVM of ``svms`` fitted with it is the hard-margin SVM (no
+    dual coefficient at the bound C): any larger C gives the same SVMs, so the grid's top edge hides nothing
+    (on pictures this kernel separates, cross-validation ties from there on and the top wins the tie)."""
+    return 2.0 ** max(log2_C) == C and all(
+        isinstance(svm, SVC) and bool(np.all(np.abs(svm.dual_coef_) < C * (1 - 1e-9))) for svm in svms)
 
 
 def _choose_C(K: np.ndarray, y: np.ndarray, log2_C: Sequence[float], cv: int,
@@ -466,8 +475,8 @@ class CategoryAffordanceClassifier(_KernelMethod):
             self.category_classifier_ = _knn(KNeighborsClassifier, self.n_neighbors, len(D)).fit(K, categories)
         else:
             C, edge = _choose_C(K, categories, self.log2_C, self.cv, rng)
-            self.n_grid_edges_ += edge
             self.category_classifier_ = OneVsRestClassifier(SVC(kernel="precomputed", C=C)).fit(K, categories)
+            self.n_grid_edges_ += edge and not _hard_margin(self.category_classifier_.estimators_, C, self.log2_C)
         self.majority_ = {"": _majority(Y)} | {c: _majority(Y[categories == c]) for c in self.classes_}
         self.estimators_ = {}
         if self.model == "full":

@@ -227,6 +227,20 @@ def test_knn_alternative_and_a_chosen_C(arrays: dict[str, np.ndarray]) -> None:
     assert wide.n_grid_edges_ > 0 and {e.C for e in wide.estimators_ if hasattr(e, "C")} <= {2.0**-30, 2.0**-29}
 
 
+def test_the_top_of_the_C_grid_is_no_edge_once_every_svm_is_the_hard_margin_one(arrays: dict[str, np.ndarray]
+                                                                                ) -> None:
+    X, Y = arrays["X"], arrays["Y"]
+    train, _ = split(arrays, n_train=120)
+    svms = Y[train].min(axis=0) != Y[train].max(axis=0)  # the affordances that get an SVM, not a constant
+    high = DirectPerceptionClassifier(log2_C=(12, 16), random_state=0).fit(X[train], Y[train])
+    fitted = [e for e in high.estimators_ if hasattr(e, "dual_coef_")]
+    assert len(fitted) == svms.sum() and all(np.abs(e.dual_coef_).max() < e.C for e in fitted)
+    assert high.n_grid_edges_ == 0  # a larger C gives the same SVMs: the grid's top hides nothing
+    low = DirectPerceptionClassifier(log2_C=(-12, -10), random_state=0).fit(X[train], Y[train])
+    assert all(np.isclose(np.abs(e.dual_coef_).max(), e.C) for e in low.estimators_ if hasattr(e, "dual_coef_"))
+    assert low.n_grid_edges_ == svms.sum()  # bounded: either end of this grid may hide a better C
+
+
 def test_estimators_are_seeded_clonable_and_refuse_bad_input(arrays: dict[str, np.ndarray]) -> None:
     X, Y, categories = arrays["X"], arrays["Y"], arrays["categories"]
     train, test = split(arrays, n_train=60)

@@ -803,29 +803,23 @@ def _curve_fold(data: dict[str, Any], train: np.ndarray, test: np.ndarray, seed:
     chosen: list[float | None] = []
     for method in ("svm", "knn"):
         prefix = "" if method == "svm" else "knn_"
-        seeds = rng.randint(np.iinfo(np.int32).max, size=4)
-        attribute = AttributeAffordanceClassifier(method=method, random_state=seeds[0])._fit_distances(
-            kernel, D_train, Y[train], A[train])
+        fitted = _fit_methods(data, kernel, D_train, train, rng.randint(np.iinfo(np.int32).max, size=4),
+                              method=method)
+        attribute = fitted["attribute"]
         predicted = attribute.attribute_predictor_._predict_distances(D_test)
-        accuracy[f"{prefix}attribute"] = _accuracy(attribute.predict_from_attributes(predicted), Y[test])
+        scores = _method_accuracies(fitted, predicted, D_test, Y[test])
+        accuracy[f"{prefix}attribute"] = scores.pop("attribute")
         if method == "svm":
             accuracy["ground_truth_attribute"] = _accuracy(attribute.predict_from_attributes(A[test]), Y[test])
+            chosen = [float(np.log2(e.C)) if isinstance(e, SVC) else None for e in fitted["dp"].estimators_]
+        accuracy |= {f"{prefix}{name}": value for name, value in scores.items()}
         n_binary = len(BINARY_ATTRIBUTES)
         errors = np.mean(predicted[:, :n_binary] != A[test, :n_binary], axis=0)
         absolute = np.mean(np.abs(predicted[:, n_binary:] - A[test, n_binary:]), axis=0)
         attribute_error[method] = {name: float(v) for name, v in zip(ATTRIBUTES, (*errors, *absolute), strict=True)}
-        dp = DirectPerceptionClassifier(method=method, random_state=seeds[1])._fit_distances(kernel, D_train,
-                                                                                             Y[train])
-        accuracy[f"{prefix}dp"] = _accuracy(dp._predict_distances(D_test), Y[test])
-        for model, model_seed in (("full", seeds[2]), ("chain", seeds[3])):
-            fitted = CategoryAffordanceClassifier(model, method=method, random_state=model_seed)._fit_distances(
-                kernel, D_train, Y[train], categories[train])
-            accuracy[f"{prefix}ca_{model}"] = _accuracy(fitted._predict_distances(D_test), Y[test])
-            models.append(fitted)
-        category_accuracy[method] = float(np.mean(fitted._predict_category_distances(D_test) == categories[test]))
-        models += [attribute, dp]
-        if method == "svm":
-            chosen = [float(np.log2(e.C)) if isinstance(e, SVC) else None for e in dp.estimators_]
+        category_accuracy[method] = float(np.mean(
+            fitted["ca_chain"]._predict_category_distances(D_test) == categories[test]))
+        models += fitted.values()
     record = {"accuracy": accuracy, "attribute_error": attribute_error, "category_accuracy": category_accuracy,
               "svm_edge": _edges(*models), "dp_log2_C": chosen}
     if sensitivity:
@@ -837,20 +831,33 @@ def _fixed_C_accuracy(data: dict[str, Any], kernel: MultichannelChi2Kernel, D_tr
                       D_test: np.ndarray, train: np.ndarray, test: np.ndarray,
                       rng: np.random.RandomState) -> dict[str, list[float]]:
     """Per-affordance accuracy of the four SVM methods with C fixed at SVM-light's default (:data:`SVM_LIGHT_C`)."""
+    fitted = _fit_methods(data, kernel, D_train, train, rng.randint(np.iinfo(np.int32).max, size=4),
+                          log2_C=SVM_LIGHT_C)
+    predicted = fitted["attribute"].attribute_predictor_._predict_distances(D_test)
+    return _method_accuracies(fitted, predicted, D_test, data["Y"][test])
+
+
+def _fit_methods(data: dict[str, Any], kernel: MultichannelChi2Kernel, D_train: np.ndarray, train: np.ndarray,
+                 seeds: np.ndarray, **params: Any) -> dict[str, _KernelMethod]:
+    """The four methods (:data:`METHODS`' keys) fitted on a fold's training distances, seeded by ``seeds`` in
+    that order; ``params`` (``method``, ``log2_C``) go to each."""
     A, Y, categories = data["A"], data["Y"], data["categories"]
-    seeds = rng.randint(np.iinfo(np.int32).max, size=4)
-    attribute = AttributeAffordanceClassifier(log2_C=SVM_LIGHT_C, random_state=seeds[0])._fit_distances(
-        kernel, D_train, Y[train], A[train])
-    predicted = attribute.attribute_predictor_._predict_distances(D_test)
-    accuracy = {"attribute": _accuracy(attribute.predict_from_attributes(predicted), Y[test])}
-    dp = DirectPerceptionClassifier(log2_C=SVM_LIGHT_C, random_state=seeds[1])._fit_distances(kernel, D_train,
-                                                                                                Y[train])
-    accuracy["dp"] = _accuracy(dp._predict_distances(D_test), Y[test])
+    fitted: dict[str, _KernelMethod] = {
+        "attribute": AttributeAffordanceClassifier(random_state=seeds[0], **params)._fit_distances(
+            kernel, D_train, Y[train], A[train]),
+        "dp": DirectPerceptionClassifier(random_state=seeds[1], **params)._fit_distances(kernel, D_train, Y[train])}
     for model, model_seed in (("full", seeds[2]), ("chain", seeds[3])):
-        fitted = CategoryAffordanceClassifier(model, log2_C=SVM_LIGHT_C, random_state=model_seed)._fit_distances(
+        fitted[f"ca_{model}"] = CategoryAffordanceClassifier(model, random_state=model_seed, **params)._fit_distances(
             kernel, D_train, Y[train], categories[train])
-        accuracy[f"ca_{model}"] = _accuracy(fitted._predict_distances(D_test), Y[test])
-    return accuracy
+    return fitted
+
+
+def _method_accuracies(fitted: dict[str, _KernelMethod], predicted_attributes: np.ndarray, D_test: np.ndarray,
+                       Y_test: np.ndarray) -> dict[str, list[float]]:
+    """Per-affordance accuracy of each of :func:`_fit_methods`' models on the test rows; the attribute method
+    from ``predicted_attributes``, its attribute predictor's output on them."""
+    return {name: _accuracy(model.predict_from_attributes(predicted_attributes) if name == "attribute"
+                            else model._predict_distances(D_test), Y_test) for name, model in fitted.items()}
 
 
 def _fold_distances(data: dict[str, Any], train: np.ndarray, test: np.ndarray
